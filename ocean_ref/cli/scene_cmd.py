@@ -1,0 +1,30 @@
+"""``ocean-ref scene``: validate a scene file and print it; ``ocean-ref scene-format``: the schema."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from realtime.scene import describe_schema, load_scene
+
+from . import app, guarded
+
+
+@app.command("scene")
+@guarded
+def scene_cmd(
+    scene: Annotated[Path, typer.Argument(help="scene file (TOML)")],
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value")] = None,
+) -> None:
+    """Validate SCENE (with overrides) and print the complete scene, defaults filled in, as JSON."""
+    sc = load_scene(scene, set_ or [])
+    print(json.dumps({"digest": sc.digest(), **sc.to_dict()}, indent=2))
+
+
+@app.command("scene-format")
+def scene_format() -> None:
+    """Print every scene key with its default, allowed values and meaning (Markdown)."""
+    print(describe_schema())

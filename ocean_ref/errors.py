@@ -1,0 +1,21 @@
+"""Typed exceptions of the reference side (the CLI maps them to exit codes)."""
+
+from __future__ import annotations
+
+from realtime.errors import OceanError
+
+
+class VariantError(OceanError, RuntimeError):
+    """No usable Mitsuba variant (or the requested one is not available)."""
+
+
+class RenderError(OceanError, RuntimeError):
+    """The reference render failed."""
+
+
+class IncompatibleImagesError(OceanError, ValueError):
+    """Two images cannot be compared (size or channels differ)."""
+
+
+class UsageError(OceanError, ValueError):
+    """A command-line argument is wrong (unknown experiment, bad size, ...)."""
