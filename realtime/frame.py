@@ -36,7 +36,7 @@ class Frame:
     normals: np.ndarray  # (V, 3) unit shading normals
     tangents: np.ndarray  # (V, 3) T = dP/dz0
     binormals: np.ndarray  # (V, 3) B = dP/dx0
-    uvs: np.ndarray  # (V, 2) texture coordinates (world x, z over foam_tile), already step-ratio scaled
+    grid_uvs: np.ndarray  # (V, 2) the thesis' grid coordinates: (col, row) * initial_step / foam_tile
     indices: np.ndarray  # (T, 3) uint32
     # foam inputs
     foam_heuristic: np.ndarray  # (V,) dot(up, N) as the thesis' shader computes it per vertex
@@ -44,10 +44,22 @@ class Frame:
     # wave parameters for the GPU and the bump map
     waves: WaveSet | None
     normal_map: np.ndarray | None  # (S, S, 3) float32 in [0, 1]
-    tex_coord_multi: tuple[float, float]  # ratio initial / current mesh step (x, z)
+    tex_coord_multi: tuple[float, float]  # ratio initial / current mesh step (x, z), spec §4
+    uv_offset: tuple[float, float]  # (x_min, z_min) / foam_tile of the current mesh bounds
+    foam_texture: np.ndarray  # (S, S) float32 in [0, 1], tileable; sampled at uvs with repeat
     max_amp: float
     offset: float
     notes: tuple[str, ...] = ()
+
+    @property
+    def uvs(self) -> np.ndarray:
+        """Texture coordinates as the shaders compute them: ``grid_uv / texCoordMulti + uv_offset``.
+
+        This equals the rest position (x0, z0) / foam_tile: texture features keep their world size and
+        place as the projected mesh moves (the purpose of the thesis' step-size ratio).
+        """
+        m = np.asarray(self.tex_coord_multi, np.float32)
+        return (self.grid_uvs / m + np.asarray(self.uv_offset, np.float32)).astype(np.float32)
 
     @property
     def shading(self):
