@@ -106,6 +106,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "fresnel": _k("str", "power", "Fresnel model", choices=("power", "schlick", "exact")),
         "fresnel_power": _k("float", 5.0, "exponent p of the thesis' (1 - cos)^p term", 0.0, 64.0),
         "foam": _k("str", "heuristic", "foam model", choices=("heuristic", "off", "folding")),
+        "foam_threshold": _k("float", 0.4, "folding foam: full foam where the Jacobian J <= 0, none where "
+                             "J >= this threshold", 0.0, 2.0, lo_open=True),
         "foam_albedo": _k("float", 0.6, "diffuse albedo of foam (physical mode)", 0.0, 1.0),
         "foam_tile": _k("float", 8.0, "world size of one foam texture tile (m)", 0.01, 1e4),
         "fog": _k("str", "exp2", "fog model", choices=("exp2", "off")),
