@@ -1,0 +1,1 @@
+"""Benchmarks: each module has ``main(quick=False) -> dict`` and prints a table."""
