@@ -1,0 +1,175 @@
+"""The judge's numeric analyses against independent computations and known answers (no GL, no Mitsuba)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ocean_ref.analysis import fog, fresnel, whitecap
+from ocean_ref.errors import UsageError
+
+N_WATER = 1.333
+
+
+def fresnel_sin_tan(theta_i: np.ndarray, n: float) -> np.ndarray:
+    """The thesis' form of the Fresnel equations (spec §3), with Snell for theta_t: an independent formula."""
+    theta_t = np.arcsin(np.sin(theta_i) / n)
+    rs = np.sin(theta_i - theta_t) / np.sin(theta_i + theta_t)
+    rp = np.tan(theta_i - theta_t) / np.tan(theta_i + theta_t)
+    return 0.5 * (rs ** 2 + rp ** 2)
+
+
+def brute_force_fit(weighting: str, n: float):
+    """Best p by exhaustive grid search, the hemisphere integrated by the midpoint rule in theta."""
+    m = 20000
+    th = (np.arange(m) + 0.5) * (np.pi / 2) / m  # midpoints in theta (not mu, not Gauss nodes)
+    jac = np.sin(th)  # d omega = sin(theta) d theta d phi
+    w = jac if weighting == "solid_angle" else jac * np.cos(th)
+    w = w / w.sum()
+    F = fresnel_sin_tan(th, n)
+    ps = np.arange(4.0, 6.5, 0.0005)  # brackets both optima (~5.28, ~4.96)
+    one_minus = 1.0 - np.cos(th)
+    # sum_j w_j ((1-cos)^p - F)^2 for every p, in chunks to bound memory
+    errs = np.concatenate([((one_minus[None, :] ** ps[i:i + 500, None] - F) ** 2 * w).sum(1)
+                           for i in range(0, ps.size, 500)])
+    k = int(np.argmin(errs))
+    d_s = one_minus ** 5.0 - F
+    return ps[k], np.sqrt(errs[k]), np.sqrt(np.sum(w * d_s ** 2)), float(np.sum(w * F))
+
+
+def test_exact_fresnel_matches_sin_tan_form_and_limits():
+    th = np.linspace(1e-3, np.pi / 2 - 1e-3, 500)
+    np.testing.assert_allclose(fresnel.fresnel_exact(np.cos(th), N_WATER), fresnel_sin_tan(th, N_WATER),
+                               rtol=1e-10, atol=1e-13)
+    f0 = ((N_WATER - 1) / (N_WATER + 1)) ** 2
+    assert fresnel.fresnel_exact(1.0, N_WATER) == pytest.approx(f0, rel=1e-12)
+    assert fresnel.fresnel_exact(0.0, N_WATER) == pytest.approx(1.0, abs=1e-12)
+    # the measured Mitsuba values of the recipes (mi.fresnel, eta = 1.333/1.000277)
+    np.testing.assert_allclose(fresnel.fresnel_exact([1, .7, .4, .2, .05], 1.333 / 1.000277),
+                               [0.020334, 0.028369, 0.097832, 0.298009, 0.732329], atol=1e-6)
+    assert fresnel.fresnel_schlick(1.0, N_WATER) == pytest.approx(f0)
+    assert fresnel.fresnel_schlick(0.0, N_WATER) == pytest.approx(1.0)
+    assert fresnel.fresnel_power(0.5, 2.0) == pytest.approx(0.25)
+
+
+@pytest.mark.parametrize("weighting", ["solid_angle", "cosine"])
+def test_hemisphere_fit_agrees_with_brute_force(weighting):
+    fit = fresnel.fit_power_exponent(weighting=weighting, n=N_WATER, p_scene=5.0)
+    p_bf, rms_bf, rms5_bf, meanF_bf = brute_force_fit(weighting, N_WATER)
+    assert fit.p_best == pytest.approx(p_bf, abs=1e-3)
+    assert fit.rms_best == pytest.approx(rms_bf, rel=1e-4)
+    assert fit.rms_scene == pytest.approx(rms5_bf, rel=1e-4)
+    assert fit.mean_f_exact == pytest.approx(meanF_bf, rel=1e-5)
+    # the optimum is not worse than the scene's p = 5, nor than its neighbours
+    assert fit.rms_best <= fit.rms_scene
+    for dp in (-0.01, 0.01):
+        mu, w = fresnel.hemisphere_nodes(weighting)
+        assert fresnel.power_error(mu, w, fit.p_best + dp, N_WATER) > fit.rms_best ** 2
+
+
+def test_hemisphere_means_have_closed_forms():
+    # E_solid_angle[mu^k] = 1/(k+1), E_cosine[mu^k] = 2/(k+2): Gauss-Legendre is exact for polynomials
+    for wg, ref in (("solid_angle", lambda k: 1 / (k + 1)), ("cosine", lambda k: 2 / (k + 2))):
+        mu, w = fresnel.hemisphere_nodes(wg)
+        for k in range(6):
+            assert np.sum(w * mu ** k) == pytest.approx(ref(k), rel=1e-12)
+
+
+def test_view_fit_single_angle_has_exact_solution():
+    # all pixels at one incidence angle: (1 - mu0)^p = F(mu0) exactly at p = log F / log(1 - mu0)
+    mu0 = 0.3
+    fit = fresnel.fit_power_exponent(np.full(1000, mu0), n=N_WATER)
+    p_exact = np.log(fresnel.fresnel_exact(mu0, N_WATER)) / np.log(1 - mu0)
+    assert fit.p_best == pytest.approx(p_exact, rel=1e-5)
+    assert fit.rms_best < 1e-6
+
+
+def test_view_fit_weights_equal_repeated_samples():
+    rng = np.random.default_rng(3)
+    mu = rng.uniform(0.02, 0.9, 50)
+    counts = rng.integers(1, 6, 50)
+    a = fresnel.fit_power_exponent(mu, counts, n=N_WATER)
+    b = fresnel.fit_power_exponent(np.repeat(mu, counts), n=N_WATER)
+    assert a.p_best == pytest.approx(b.p_best, rel=1e-6)
+    assert a.rms_best == pytest.approx(b.rms_best, rel=1e-6)
+    with pytest.raises(UsageError):
+        fresnel.fit_power_exponent(mu, counts[:3])
+    with pytest.raises(UsageError):
+        fresnel.fit_power_exponent(weighting="uniform")
+
+
+def test_incidence_cosines_on_a_flat_plane():
+    h = 5.0
+    x = np.linspace(0.0, 100.0, 12).reshape(3, 4)
+    P = np.stack([x, np.zeros_like(x), np.zeros_like(x)], -1)
+    N = np.zeros_like(P)
+    N[..., 1] = 1.0
+    c = fresnel.incidence_cosines(P, N, (0.0, h, 0.0))
+    np.testing.assert_allclose(c, (h / np.hypot(h, x)).ravel(), rtol=1e-12)
+    edges, counts = fresnel.angle_histogram(c, 1.0)
+    assert counts.sum() == c.size and edges[-1] == 90.0
+
+
+def test_monahan_coverage_values():
+    # W = 3.84e-6 U^3.41 (Monahan & O'Muircheartaigh 1980), values worked out by hand
+    assert whitecap.monahan_coverage(10.0) == pytest.approx(3.84e-6 * 2570.3958, rel=1e-6)  # 0.98 %
+    assert whitecap.monahan_coverage(8.0) == pytest.approx(3.84e-6 * np.exp(3.41 * np.log(8.0)), rel=1e-12)
+    assert float(whitecap.monahan_coverage(8.0)) == pytest.approx(0.004610, rel=1e-3)
+    assert whitecap.monahan_coverage(0.0) == 0.0
+    assert whitecap.monahan_coverage(60.0) == 1.0  # saturates near 38.7 m/s
+    # doubling the wind multiplies the coverage by 2^3.41
+    assert whitecap.monahan_coverage(14.0) / whitecap.monahan_coverage(7.0) == pytest.approx(2 ** 3.41)
+    with pytest.raises(UsageError):
+        whitecap.monahan_coverage(-1.0)
+
+
+def test_mask_statistics():
+    a = np.zeros((4, 5), bool)
+    b = np.zeros((4, 5), bool)
+    a[0, :4] = True  # 4 px
+    b[0, 2:] = True  # 3 px, 2 shared
+    assert whitecap.iou(a, b) == pytest.approx(2 / 5)
+    assert whitecap.coverage(a) == pytest.approx(4 / 20)
+    valid = np.zeros((4, 5), bool)
+    valid[0] = True
+    assert whitecap.coverage(a, valid) == pytest.approx(4 / 5)
+    assert whitecap.iou(np.zeros_like(a), np.zeros_like(a)) == 1.0
+    score = np.arange(20.0).reshape(4, 5)
+    m, thr = whitecap.mask_at_coverage(score, 0.25)
+    assert m.sum() == 5 and thr == 15.0 and m[3].all()
+    m, thr = whitecap.mask_at_coverage(score, 0.0)
+    assert not m.any() and thr == np.inf
+
+
+def _synthetic_fog(c, rho, noise, seed=0):
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(5.0, 3000.0, (60, 80))
+    L = rng.uniform(0.0, 1.5, (60, 80, 3))
+    obs = fog.apply_exp2_fog(L, d, c, rho) + rng.normal(0.0, noise, L.shape)
+    return L, obs, d
+
+
+def test_fog_fit_recovers_synthetic_parameters_exactly():
+    c, rho = (0.71, 0.76, 0.83), 0.0009
+    L, obs, d = _synthetic_fog(c, rho, 0.0)
+    fit = fog.fit_exp2_fog(L, obs, d, given=((0.8, 0.8, 0.8), 0.0006))
+    assert fit.density == pytest.approx(rho, rel=1e-6)
+    np.testing.assert_allclose(fit.colour, c, rtol=1e-6)
+    assert fit.rms < 1e-8 and fit.rms_given > 1e-2
+    assert fit.identifiable and fit.n_pixels == d.size
+
+
+def test_fog_fit_with_noise_and_mask():
+    c, rho = (0.5, 0.6, 0.9), 0.002
+    L, obs, d = _synthetic_fog(c, rho, 0.01, seed=1)
+    mask = np.ones(d.shape, bool)
+    mask[:, :10] = False
+    obs[:, :10] = 100.0  # masked pixels must not count
+    fit = fog.fit_exp2_fog(L, obs, d, mask=mask)
+    assert fit.density == pytest.approx(rho, rel=0.02)
+    np.testing.assert_allclose(fit.colour, c, atol=0.01)
+    assert fit.rms == pytest.approx(0.01, rel=0.05)  # the residual is the noise
+    with pytest.raises(UsageError):
+        fog.fit_exp2_fog(L, obs[..., :2], d)
+    with pytest.raises(UsageError):
+        fog.fit_exp2_fog(L, obs, d, mask=np.zeros(d.shape, bool))
