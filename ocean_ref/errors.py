@@ -19,3 +19,11 @@ class IncompatibleImagesError(OceanError, ValueError):
 
 class UsageError(OceanError, ValueError):
     """A command-line argument is wrong (unknown experiment, bad size, ...)."""
+
+
+class MetricError(OceanError, ValueError):
+    """A metric cannot be computed from its inputs (non-finite pixels, empty mask, bad shape or name)."""
+
+
+class ToleranceError(UsageError):
+    """The tolerance file (or a ``--tolerance`` option) is malformed; the message names file and key."""
