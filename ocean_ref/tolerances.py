@@ -1,0 +1,182 @@
+"""Tolerances of ``ocean-ref compare``: the ``[compare.*]`` sections of ``tolerances.toml``.
+
+Rules (also in ``ocean-ref compare --help``):
+
+* ``[compare.default]`` holds one bound per metric, ``metric = number``. A metric whose
+  :data:`~ocean_ref.metrics.METRIC_INFO` says "lower is better" passes when ``value <= bound``;
+  "higher is better" (``psnr``) passes when ``value >= bound``. A metric with no bound is reported,
+  never judged. A metric that was not measured (None) is not judged either; NaN always fails.
+* ``[compare.<scene>.<experiment>]`` overrides single bounds for one scene (the scene file's stem)
+  and experiment. Every override must carry a non-empty ``reason = "..."``: a loosened bound is a
+  decision someone has to explain.
+* ``--tolerance metric=value`` on the command line overrides both, for that run.
+
+Other top-level sections of the file (``[golden.*]``) belong to other parts and are not read here.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import ToleranceError
+from .metrics import METRIC_INFO
+
+DEFAULT_PATH = Path(__file__).resolve().parents[1] / "tolerances.toml"
+SECTION = "compare"
+
+
+@dataclass(frozen=True)
+class Bound:
+    metric: str
+    value: float
+    better: str  # "lower": value is a maximum; "higher": a minimum
+    source: str  # where it came from, e.g. "tolerances.toml [compare.default]"
+
+    def passes(self, x: float) -> bool:
+        if x is None:
+            return True
+        x = float(x)
+        if math.isnan(x):
+            return False
+        return x <= self.value if self.better == "lower" else x >= self.value
+
+    @property
+    def relation(self) -> str:
+        return "<=" if self.better == "lower" else ">="
+
+
+@dataclass(frozen=True)
+class Violation:
+    metric: str
+    value: float
+    bound: Bound
+
+    def __str__(self) -> str:
+        return (f"{self.metric} = {self.value:.6g} is outside its tolerance "
+                f"(must be {self.bound.relation} {self.bound.value:.6g}; {self.bound.source})")
+
+
+@dataclass(frozen=True)
+class Override:
+    bounds: dict[str, float]
+    reason: str
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    path: str
+    default: dict[str, float]
+    overrides: dict[tuple[str, str], Override] = field(default_factory=dict)
+
+    def bounds(self, scene: str | None = None, experiment: str | None = None,
+               extra: Mapping[str, float] | None = None) -> dict[str, Bound]:
+        """The effective bounds: default, then the scene/experiment override, then ``extra``."""
+        name = Path(self.path).name
+        out = {m: Bound(m, v, METRIC_INFO[m].better, f"{name} [{SECTION}.default]")
+               for m, v in self.default.items()}
+        ov = self.overrides.get((scene, experiment)) if scene and experiment else None
+        if ov:
+            src = f"{name} [{SECTION}.{scene}.{experiment}]: {ov.reason}"
+            out.update({m: Bound(m, v, METRIC_INFO[m].better, src) for m, v in ov.bounds.items()})
+        for m, v in (extra or {}).items():
+            _check_metric(m, v, "--tolerance", m)
+            out[m] = Bound(m, float(v), METRIC_INFO[m].better, "--tolerance")
+        return out
+
+    def check(self, metrics: Mapping[str, float | None], scene: str | None = None,
+              experiment: str | None = None, extra: Mapping[str, float] | None = None) -> list[Violation]:
+        """Violations of the effective bounds by ``metrics`` (a bounded metric absent or None is skipped)."""
+        out = []
+        for m, b in self.bounds(scene, experiment, extra).items():
+            x = metrics.get(m)
+            if x is not None and not b.passes(x):
+                out.append(Violation(m, float(x), b))
+        return out
+
+
+def _check_metric(metric: str, value, where: str, key: str) -> None:
+    if metric not in METRIC_INFO:
+        raise ToleranceError(f"{where}: '{key}': unknown metric; allowed: {', '.join(METRIC_INFO)}")
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise ToleranceError(f"{where}: '{key}': a bound must be a finite number (got {value!r})")
+
+
+def _bounds_of(table: Mapping, where: str, prefix: str, *, allow_reason: bool) -> dict[str, float]:
+    out = {}
+    for k, v in table.items():
+        if k == "reason" and allow_reason:
+            continue
+        if isinstance(v, dict):
+            raise ToleranceError(f"{where}: '{prefix}.{k}': unexpected table; a bound is 'metric = number'")
+        _check_metric(k, v, where, f"{prefix}.{k}")
+        out[k] = float(v)
+    return out
+
+
+def load_tolerances(path: str | Path | None = None) -> Tolerances:
+    """Read and validate the ``[compare.*]`` sections of a tolerance file (default: the repo's).
+
+    Raises
+    ------
+    ToleranceError
+        Missing or unreadable file, TOML syntax error, no ``[compare.default]``, an unknown metric, a
+        bound that is not a finite number, an override without a ``reason`` (each naming file and key).
+    """
+    p = Path(path) if path is not None else DEFAULT_PATH
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ToleranceError(f"{p}: tolerance file not found") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ToleranceError(f"{p}: cannot read the tolerance file: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ToleranceError(f"{p}: not valid TOML: {e}") from None
+    sec = data.get(SECTION)
+    if not isinstance(sec, dict) or not isinstance(sec.get("default"), dict):
+        raise ToleranceError(f"{p}: '{SECTION}.default': missing; the file needs a [{SECTION}.default] table")
+    default = _bounds_of(sec["default"], str(p), f"{SECTION}.default", allow_reason=False)
+    overrides = {}
+    for scene, exps in sec.items():
+        if scene == "default":
+            continue
+        key = f"{SECTION}.{scene}"
+        if not isinstance(exps, dict):
+            raise ToleranceError(f"{p}: '{key}': expected tables [{key}.<experiment>], got {exps!r}")
+        for exp, table in exps.items():
+            k = f"{key}.{exp}"
+            if not isinstance(table, dict):
+                raise ToleranceError(f"{p}: '{k}': expected a table [{k}] of bounds with a reason, "
+                                     f"got {table!r}")
+            reason = table.get("reason")
+            if not isinstance(reason, str) or not reason.strip():
+                raise ToleranceError(f"{p}: '{k}.reason': every override needs a non-empty reason string")
+            bounds = _bounds_of(table, str(p), k, allow_reason=True)
+            overrides[(scene, exp)] = Override(bounds, reason.strip())
+    return Tolerances(str(p), default, overrides)
+
+
+def parse_tolerance_options(items: list[str] | None) -> dict[str, float]:
+    """``["mae=0.01", "psnr=30"]`` -> ``{"mae": 0.01, "psnr": 30.0}``; raises ToleranceError (exit 2)."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, val = item.partition("=")
+        name = name.strip()
+        try:
+            value = float(val)
+        except ValueError:
+            value = None
+        if not sep or value is None or not math.isfinite(value):
+            raise ToleranceError(f"--tolerance {item!r}: expected metric=number, e.g. mae=0.01")
+        _check_metric(name, value, "--tolerance", name)
+        out[name] = value
+    return out
+
+
+def check(metrics: Mapping[str, float | None], scene: str | None = None, experiment: str | None = None,
+          *, path: str | Path | None = None, extra: Mapping[str, float] | None = None) -> list[Violation]:
+    """Load the tolerance file and return the violations of ``metrics`` (see :meth:`Tolerances.check`)."""
+    return load_tolerances(path).check(metrics, scene, experiment, extra)
