@@ -1,0 +1,222 @@
+"""The ocean pipeline: scene -> strategy life cycle -> projected mesh -> immutable :class:`Frame`.
+
+:class:`Ocean` is OceanApp's application object (spec §5) without the window: it owns the scene, the
+active water strategy (switchable at run time, spec §2), the projected mesh (spec §4), the sky and the
+foam texture, and keeps the clock. Each :meth:`Ocean.step` advances the strategy's wave life cycle by
+``dt = t - last``, re-places the mesh over the water the projector sees and returns a :class:`Frame`,
+the renderer-neutral hand-off both the GL renderer and the Mitsuba twin consume (architecture.md).
+
+:func:`build_frame` is the deterministic one-shot version used by captures, tests and the twin: it
+advances a fresh ocean from 0 to ``t`` in steps of ``scene.time.dt``.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from .camera import CameraState
+from .envmap import EnvMap, load_env
+from .errors import OceanError
+from .foam import foam_texture
+from .frame import Frame, freeze
+from .mesh import MeshData, grid_indices
+from .waves.base import WaveStrategy
+
+UP = np.array([0.0, 1.0, 0.0])
+
+
+def _make_strategy(strategy, scene) -> WaveStrategy:
+    """A strategy instance from a registry name (``realtime.waves.make_strategy``) or an instance."""
+    if isinstance(strategy, WaveStrategy):
+        return strategy
+    if not isinstance(strategy, str):
+        raise OceanError(f"strategy must be a strategy name or a WaveStrategy (got {strategy!r})")
+    from .waves import make_strategy  # the registry imports every strategy module
+
+    return make_strategy(strategy, scene.waves)
+
+
+@lru_cache(maxsize=4)
+def _cached_env(path: str, mtime_ns: int, rotation: float, clamp: float, scale: float) -> EnvMap:
+    env = load_env(path, rotation=rotation, clamp=clamp, scale=scale, quiet=True)
+    env.data.setflags(write=False)  # shared between frames, which never change
+    return env
+
+
+def load_environment(scene) -> EnvMap:
+    """The scene's sky, read once per (file, modification time, rotation, clamp, scale)."""
+    p = scene.env_path
+    try:
+        mtime = p.stat().st_mtime_ns
+    except OSError:
+        mtime = -1  # load_env raises the typed error for the missing file
+    e = scene.environment
+    return _cached_env(str(p), mtime, float(e.rotation), float(e.clamp), float(e.scale))
+
+
+@lru_cache(maxsize=8)
+def _indices(resolution: int) -> np.ndarray:
+    return freeze(grid_indices(resolution), np.uint32)
+
+
+def _empty(*shape, dtype=np.float32) -> np.ndarray:
+    return freeze(np.zeros(shape, dtype), dtype)
+
+
+class Ocean:
+    """OceanApp's state: scene, clock, active strategy, projected mesh, sky and foam texture.
+
+    Parameters
+    ----------
+    scene : realtime.scene.Scene
+        The validated scene.
+    strategy : str or WaveStrategy, optional
+        The wave strategy (a name of ``realtime.waves.STRATEGIES`` or an instance); default
+        ``scene.waves.strategy``.
+    size : (int, int), optional
+        Overrides the camera resolution (W, H).
+    environment : EnvMap, optional
+        A sky to use instead of loading ``scene.environment.file`` (tests, synthetic skies).
+
+    Notes
+    -----
+    The clock belongs to the ocean, not to the strategy: :meth:`set_strategy` swaps the wave model at
+    the current time, and the new strategy's first :meth:`~WaveStrategy.advance` continues from there
+    (no jump in time, spec §2). A newly selected strategy starts its own life cycle at that moment.
+    """
+
+    def __init__(self, scene, strategy=None, *, size: tuple[int, int] | None = None,
+                 environment: EnvMap | None = None):
+        self.scene = scene
+        self.size = size
+        self.time = 0.0
+        self._advanced = False  # has the strategy run its first life-cycle step at self.time?
+        self.environment = environment if environment is not None else load_environment(scene)
+        self.foam_texture = foam_texture(seed=int(scene.waves.seed))
+        self.mesh = MeshData(int(scene.mesh.resolution))
+        self.strategy = _make_strategy(strategy if strategy is not None else scene.waves.strategy, scene)
+        self.camera = self.scene_camera()
+
+    # ------------------------------------------------------------------------------------------------
+    def scene_camera(self) -> CameraState:
+        """The scene's camera at this ocean's image size."""
+        return CameraState.from_scene(self.scene.camera, size=self.size)
+
+    def set_camera(self, camera: CameraState) -> None:
+        """Move the camera (the viewer does this every frame); the height cap applies in :meth:`frame`."""
+        self.camera = camera
+
+    def set_strategy(self, strategy) -> None:
+        """Switch the wave model at run time, keeping the clock (spec §2)."""
+        self.strategy = _make_strategy(strategy, self.scene)
+        self._advanced = False
+
+    def advance(self, t: float) -> None:
+        """Run the strategy's life cycle from the last time to ``t`` in one step (``dt = t - last``)."""
+        t = float(t)
+        if not math.isfinite(t):
+            raise OceanError(f"time must be finite (got {t!r})")
+        if t < self.time:
+            raise OceanError(f"time runs forward only: asked for t={t:g} s after t={self.time:g} s")
+        dt = t - self.time
+        if dt > 0.0 or not self._advanced:
+            self.strategy.advance(t, dt)
+            self._advanced = True
+        self.time = t
+
+    def step(self, t: float) -> Frame:
+        """Advance to ``t`` (see :meth:`advance`) and return the Frame of that moment."""
+        self.advance(t)
+        return self.frame()
+
+    # ------------------------------------------------------------------------------------------------
+    def frame(self) -> Frame:
+        """The immutable Frame of the current time, camera and strategy (the strategy is not advanced).
+
+        Steps: cap the camera height (``camera.max_height``); the projector is the capped camera with
+        ``far = projector.far``; place the mesh for the strategy's ``max_amp`` and
+        ``horizontal_offset``; displace the rest grid with the strategy's ``surface``; fill the Frame.
+        """
+        sc = self.scene
+        cam = self.camera.capped(float(sc.camera.max_height))
+        proj = cam.with_(far=float(sc.projector.far))
+        s = self.strategy
+        max_amp, offset = float(s.max_amp), float(s.horizontal_offset)
+        notes = list(self.environment.notes)
+        if cam is not self.camera:
+            notes.append(f"camera height capped to camera.max_height={sc.camera.max_height:g} m")
+        visible = self.mesh.update_mesh_position(proj, max_amp, offset)
+        normal_map = s.normal_map(self.time)
+        common = dict(scene=sc, time=self.time, strategy=s.name, camera=cam, projector=proj,
+                      environment=self.environment, waves=s.wave_set(),
+                      normal_map=None if normal_map is None else freeze(normal_map),
+                      foam_texture=self.foam_texture, max_amp=max_amp, offset=offset)
+        if not visible:
+            notes.append(f"water not visible: the projector frustum misses the band |y| <= {max_amp:g} m")
+            return Frame(visible=False, grid_shape=(0, 0), rest_positions=_empty(0, 3),
+                         positions=_empty(0, 3), normals=_empty(0, 3), tangents=_empty(0, 3),
+                         binormals=_empty(0, 3), grid_uvs=_empty(0, 2),
+                         indices=_empty(0, 3, dtype=np.uint32), foam_heuristic=_empty(0),
+                         jacobian=_empty(0), tex_coord_multi=(1.0, 1.0), uv_offset=(0.0, 0.0),
+                         notes=tuple(notes), **common)
+        m = self.mesh
+        x0, z0 = m.x.ravel(), m.z.ravel()
+        rest = np.stack([x0, np.zeros_like(x0), z0], axis=-1)
+        surf = s.surface(x0, z0, self.time)
+        N = np.asarray(surf.normals, np.float64)
+        N = N / np.linalg.norm(N, axis=-1, keepdims=True)
+        _check_finite(surf, s.name, self.time)
+        tile = float(sc.shading.foam_tile)
+        # grid coordinates in units of the first placement's step (the thesis' texture coordinates)
+        grid_uvs = m.grid_coords() * (np.asarray(m.initial_step) / tile)
+        x_min, _, z_min, _ = m.bounds
+        return Frame(visible=True, grid_shape=m.shape, rest_positions=freeze(rest),
+                     positions=freeze(surf.positions), normals=freeze(N),
+                     tangents=freeze(surf.tangents), binormals=freeze(surf.binormals),
+                     grid_uvs=freeze(grid_uvs), indices=_indices(m.resolution),
+                     foam_heuristic=freeze(N @ UP),  # foamFactor = dot((0, 1, 0), N) per vertex
+                     jacobian=freeze(surf.jacobian), tex_coord_multi=m.tex_coord_multi,
+                     uv_offset=(x_min / tile, z_min / tile), notes=tuple(notes), **common)
+
+
+def _check_finite(surf, name: str, t: float) -> None:
+    for field in ("positions", "normals", "tangents", "binormals", "jacobian"):
+        a = np.asarray(getattr(surf, field))
+        if not np.isfinite(a).all():
+            raise OceanError(f"strategy '{name}' produced non-finite {field} at t={t:g} s "
+                             f"({int((~np.isfinite(a)).sum())} values)")
+
+
+def build_frame(scene, t: float | None = None, strategy=None, size: tuple[int, int] | None = None,
+                *, environment: EnvMap | None = None) -> Frame:
+    """The Frame of ``scene`` at time ``t``, deterministic for a given scene and ``t``.
+
+    A fresh :class:`Ocean` runs its strategy's life cycle from 0 to ``t`` in steps of
+    ``scene.time.dt`` (the last step ends exactly at ``t``), so a capture at ``t`` sees the same waves
+    the viewer would after running for ``t`` seconds at that frame rate.
+
+    Parameters
+    ----------
+    scene : realtime.scene.Scene
+    t : float, optional
+        Simulation time (s); default ``scene.time.t``.
+    strategy : str or WaveStrategy, optional
+        Default ``scene.waves.strategy``.
+    size : (int, int), optional
+        Image size (W, H) overriding ``scene.camera.resolution``.
+    environment : EnvMap, optional
+        A sky instead of the scene's file.
+    """
+    t = float(scene.time.t if t is None else t)
+    if not (math.isfinite(t) and t >= 0.0):
+        raise OceanError(f"build_frame: t must be finite and >= 0 (got {t!r})")
+    ocean = Ocean(scene, strategy, size=size, environment=environment)
+    dt = float(scene.time.dt)
+    n = max(1, math.ceil(t / dt - 1e-9))  # life-cycle steps; the last one ends at t
+    ocean.advance(0.0)
+    for k in range(1, n):
+        ocean.advance(k * dt)
+    return ocean.step(t)
