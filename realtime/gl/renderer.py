@@ -1,0 +1,481 @@
+"""The ModernGL renderer of OceanApp: a skybox and the water, drawn from a Frame into float targets.
+
+One :class:`Renderer` per ModernGL context. It owns every GL object it creates (programs, buffers,
+vertex arrays, textures, render targets) and caches them: per frame it re-uploads only the vertex
+buffers and the uniforms; the environment texture is uploaded once per environment map, the foam texture
+once per foam array, the normal map when the Frame's array changes, the index and grid-UV buffers when
+the grid changes.
+
+Use with any context
+--------------------
+Headless (captures, tests, benchmarks)::
+
+    from realtime.gl import Renderer, headless_context
+    r = Renderer(headless_context())
+    result = r.render(frame)              # RenderResult: rgb (H, W, 3) float32, row 0 = top, and layers
+
+In a window (the viewer): make the window's context current, wrap it and draw into any framebuffer of
+that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx.screen`` directly::
+
+    ctx = realtime.gl.wrap_context()      # after glfw.make_context_current(window)
+    r = Renderer(ctx)
+    r.prepare(frame); r.draw(frame)       # into r.target(frame.size) (RGBA32F, 4 attachments)
+    colour_tex = r.target(frame.size).colour_attachments[0]   # linear HDR RGB, alpha = water mask
+    r.draw(frame, framebuffer=ctx.screen) # or straight into the window (only attachment 0 is kept)
+
+``draw`` sets the viewport to the frame's camera size; the caller owns the framebuffer it passes.
+
+Targets and layers (``LAYOUT``; the shaders' ``outputs.glsl``): attachment 0 = RGB + mask, 1 = world
+position P + distance |P - E|, 2 = shading normal N + foam weight (1 - foamFactor), 3 = Fresnel factor F
++ fog factor. Sky pixels hold 0 in every layer but RGB. Readbacks are flipped once, in
+:meth:`Renderer.read`, so that row 0 is the top row.
+
+Shading (the contract shared with the Mitsuba twin's matched mode; spec §3, the shaders say the same):
+per pixel with E = eye, P = interpolated world position, I = normalize(P - E), N = normalize(interpolated
+vertex normal) -- GerstnerPerlin: N' = normalize(bumpyness (T n.x + B n.y) + N n.z), T = dP/dz0 and
+B = dP/dx0 interpolated unnormalised, n from the normal map at uv * foam_tile / normal_map_tile --,
+cos = max(-dot(I, N), 0): colour = mix(fog_colour, mix(foam(uv), mix(deep, env(reflect(I, N)), F),
+foamFactor) + spec, fogFactor).
+
+References
+----------
+Fournier & Reeves, "A simple model of ocean waves", SIGGRAPH 1986; Tessendorf, "Simulating ocean water",
+2001; Schlick, "An inexpensive BRDF model for physically-based rendering", 1994; the OceanApp thesis
+(docs: oceanapp-spec.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import OceanError
+from .program import build_program
+
+# Fidelity switches -> the integers the shaders compare against (passed as #defines, never literals).
+FRESNEL_MODES = {"power": 0, "schlick": 1, "exact": 2}
+FOAM_MODES = {"heuristic": 0, "off": 1, "folding": 2}
+FOG_MODES = {"off": 0, "exp2": 1}
+SPECULAR_MODES = {"off": 0, "phong": 1}
+MAX_WAVES = 64  # the scene's waves.wave_count upper bound
+SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
+
+DEFINES = {
+    "PI": math.pi,
+    "MAX_WAVES": MAX_WAVES,
+    **{f"FRESNEL_{k.upper()}": v for k, v in FRESNEL_MODES.items()},
+    **{f"FOAM_{k.upper()}": v for k, v in FOAM_MODES.items()},
+    **{f"FOG_{k.upper()}": v for k, v in FOG_MODES.items()},
+    **{f"SPECULAR_{k.upper()}": v for k, v in SPECULAR_MODES.items()},
+}
+
+# layer name -> (attachment, channels)
+LAYOUT: dict[str, tuple[int, slice]] = {
+    "RGB": (0, slice(0, 3)),
+    "mask": (0, slice(3, 4)),
+    "P": (1, slice(0, 3)),
+    "distance": (1, slice(3, 4)),
+    "N": (2, slice(0, 3)),
+    "foam": (2, slice(3, 4)),
+    "fresnel": (3, slice(0, 1)),
+    "fog": (3, slice(1, 2)),
+}
+N_ATTACHMENTS = 4
+LAYER_NAMES = ("P", "N", "foam", "fresnel", "fog", "distance", "mask")
+
+# The six skybox faces as rotations of the shared +Z quad: +X, -X, +Y, -Y, +Z, -Z.
+_FACES = {
+    "+x": ((0, 0, 1), (0, 1, 0), (-1, 0, 0)),
+    "-x": ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
+    "+y": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
+    "-y": ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
+    "+z": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    "-z": ((-1, 0, 0), (0, 1, 0), (0, 0, -1)),
+}
+# columns of each matrix: images of quad x, quad y, quad z (the quad lies on z = 1)
+FACE_ROTATIONS = {k: np.array(v, np.float64).T for k, v in _FACES.items()}
+
+
+class RenderError(OceanError, RuntimeError):
+    """The frame cannot be drawn (inconsistent arrays)."""
+
+
+@dataclass
+class RenderResult:
+    """A rendered image: ``rgb`` (H, W, 3) float32 linear, row 0 = top, and named per-pixel layers.
+
+    ``layers``: P (H, W, 3), N (H, W, 3), foam, fresnel, fog, distance, mask (H, W); water pixels only
+    (0 on sky pixels); ``mask`` is 1 on water, 0 on sky (the coverage fraction when supersampled).
+    """
+
+    rgb: np.ndarray
+    layers: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def exr_layers(self) -> dict[str, np.ndarray]:
+        """All layers as named arrays for :func:`realtime.exr.write_exr` (RGB first)."""
+        return {"RGB": self.rgb, **self.layers}
+
+
+def _f32(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float32)
+
+
+def _write_mat(prog, name: str, M: np.ndarray) -> None:
+    """Write a numpy (row-major) matrix into a GLSL (column-major) uniform, if the uniform is active."""
+    u = prog.get(name, None)
+    if u is not None:
+        u.write(_f32(np.asarray(M).T).tobytes())
+
+
+def _set(prog, name: str, value) -> None:
+    """Set a uniform if the program uses it (the GLSL compiler drops unused ones)."""
+    u = prog.get(name, None)
+    if u is None:
+        return
+    if isinstance(value, np.ndarray):
+        value = tuple(float(x) for x in value.ravel()) if value.size > 1 else float(value)
+    u.value = value
+
+
+class Renderer:
+    """Draws :class:`~realtime.frame.Frame` objects with one ModernGL context (see the module docs).
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        A context of OpenGL >= 3.3 core (:func:`realtime.gl.headless_context` or
+        :func:`realtime.gl.wrap_context`).
+    shader_dir : Path, optional
+        Folder of the ``.glsl`` files (default ``realtime/shaders``).
+    """
+
+    def __init__(self, ctx, shader_dir: str | Path | None = None):
+        import moderngl
+
+        self.ctx = ctx
+        self._mgl = moderngl
+        self.shader_dir = Path(shader_dir) if shader_dir is not None else None
+        self._programs: dict[str, object] = {}
+        self._targets: dict[tuple[int, int], object] = {}
+        self._tex: dict[str, tuple[object, object]] = {}  # slot -> (key array kept alive, texture)
+        self._bufs: dict[str, object] = {}
+        self._vaos: dict[str, object] = {}
+        self._src: dict[str, np.ndarray] = {}  # host arrays behind the grid buffers (idx, guv)
+        self._trivial_key: tuple | None = None
+        self._index_count = 0
+        self._vertex_count = 0
+        self._mode: str | None = None  # 'general' | 'gp'
+        # the skybox: ONE quad geometry (+Z face, two triangles) shared by six faces
+        quad = np.array([[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, -1, 1], [1, 1, 1], [-1, 1, 1]], np.float32)
+        self._sky_vbo = ctx.buffer(quad.tobytes())
+        self._sky_vao = ctx.vertex_array(self.program("sky"), [(self._sky_vbo, "3f", "inCorner")])
+
+    # ------------------------------------------------------------------------------------------------
+    def program(self, name: str, varyings: tuple[str, ...] = ()):
+        """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``)."""
+        key = name + ("|" + ",".join(varyings) if varyings else "")
+        if key not in self._programs:
+            fs = None if varyings else f"{name}_fs.glsl"
+            self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=DEFINES,
+                                                varyings=varyings, search=self.shader_dir)
+        return self._programs[key]
+
+    def target(self, size: tuple[int, int]):
+        """The cached float framebuffer of ``size`` (W, H): four RGBA32F attachments and a depth buffer."""
+        size = (int(size[0]), int(size[1]))
+        fbo = self._targets.get(size)
+        if fbo is None:
+            texs = [self.ctx.texture(size, 4, dtype="f4") for _ in range(N_ATTACHMENTS)]
+            for t in texs:
+                t.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
+            fbo = self.ctx.framebuffer(color_attachments=texs,
+                                       depth_attachment=self.ctx.depth_renderbuffer(size))
+            self._targets[size] = fbo
+        return fbo
+
+    # ------------------------------------------------------------------------------------------------
+    def _texture(self, slot: str, arr: np.ndarray, repeat_y: bool):
+        """Upload ``arr`` (H, W[, C]) float32 once per array object (row 0 -> t = 0), LINEAR filtered."""
+        old = self._tex.get(slot)
+        if old is not None and old[0] is arr:
+            return old[1]
+        a = _f32(arr)
+        comps = 1 if a.ndim == 2 else a.shape[2]
+        H, W = a.shape[:2]
+        if old is not None and old[1].size == (W, H) and old[1].components == comps:
+            tex = old[1]
+            tex.write(a.tobytes())
+        else:
+            if old is not None:
+                old[1].release()
+            tex = self.ctx.texture((W, H), comps, a.tobytes(), dtype="f4")
+            tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+            tex.repeat_x = True
+            tex.repeat_y = repeat_y
+        self._tex[slot] = (arr, tex)
+        return tex
+
+    def _buffer(self, name: str, arr: np.ndarray, dtype=np.float32) -> bool:
+        """Write ``arr`` into the named buffer (in place if the size is unchanged); True if reallocated."""
+        data = np.ascontiguousarray(arr, dtype=dtype)
+        buf = self._bufs.get(name)
+        if buf is not None and buf.size == data.nbytes:
+            buf.write(data)
+            return False
+        if buf is not None:
+            buf.release()
+        self._bufs[name] = self.ctx.buffer(data)
+        return True
+
+    def _check_frame(self, frame) -> None:
+        V = int(np.prod(frame.grid_shape))
+        gp = frame.waves is not None and _gpu(frame)
+        need = {"rest_positions": 3, "grid_uvs": 2} if gp else {
+            "positions": 3, "normals": 3, "grid_uvs": 2, "foam_heuristic": 0, "jacobian": 0}
+        for k, c in need.items():
+            a = getattr(frame, k)
+            shape = (V, c) if c else (V,)
+            if a is None or a.shape != shape:
+                raise RenderError(f"Frame.{k} has shape {None if a is None else a.shape}, expected {shape} "
+                                  f"for grid {frame.grid_shape}")
+        if frame.indices.ndim != 2 or frame.indices.shape[1] != 3:
+            raise RenderError(f"Frame.indices has shape {frame.indices.shape}, expected (T, 3)")
+        if frame.indices.size and int(frame.indices.max()) >= V:
+            raise RenderError(f"Frame.indices refers to vertex {int(frame.indices.max())} of {V}")
+        if gp and frame.normal_map is None:
+            raise RenderError("a GerstnerPerlin Frame needs a normal_map")
+        if gp and len(frame.waves) > MAX_WAVES:
+            raise RenderError(f"{len(frame.waves)} waves; the shader holds at most {MAX_WAVES}")
+
+    def prepare(self, frame) -> None:
+        """Upload what changed since the last frame: vertex buffers, indices if the grid changed, textures.
+
+        Raises
+        ------
+        RenderError
+            The Frame's arrays are inconsistent (shapes, indices out of range, missing normal map).
+        """
+        self._texture("env", frame.environment.data, repeat_y=False)
+        self._texture("foam", frame.foam_texture, repeat_y=True)
+        if not frame.visible or frame.indices.size == 0:
+            self._index_count = 0
+            return
+        self._check_frame(frame)
+        gp = _gpu(frame)
+        mode = "gp" if gp else "general"
+        if gp:
+            self._texture("normal", frame.normal_map, repeat_y=True)
+        realloc = False
+        # indices and grid UVs depend only on the grid: re-upload only when their content changes
+        for slot, arr, dtype in (("idx", frame.indices, np.uint32), ("guv", frame.grid_uvs, np.float32)):
+            src = self._src.get(slot)
+            if src is arr:
+                continue
+            if src is None or src.shape != arr.shape or not np.array_equal(src, arr):
+                realloc |= self._buffer(slot, arr, dtype)
+            self._src[slot] = arr
+        if gp:
+            realloc |= self._buffer("rest", frame.rest_positions)
+        else:
+            realloc |= self._buffer("pos", frame.positions)
+            realloc |= self._buffer("nrm", frame.normals)
+            realloc |= self._buffer("fh", frame.foam_heuristic)
+            realloc |= self._buffer("jac", frame.jacobian)
+        if realloc or mode not in self._vaos:
+            old = self._vaos.pop(mode, None)
+            if old is not None:
+                old.release()
+            self._vaos[mode] = self._water_vao(mode)
+        self._mode = mode
+        self._index_count = frame.indices.size
+        self._vertex_count = int(np.prod(frame.grid_shape))
+
+    def _water_vao(self, mode: str, program=None):
+        b = self._bufs
+        if mode == "gp":
+            content = [(b["rest"], "3f", "inRestPosition"), (b["guv"], "2f", "inGridUV")]
+        else:
+            content = [(b["pos"], "3f", "inPosition"), (b["nrm"], "3f", "inNormal"),
+                       (b["guv"], "2f", "inGridUV"), (b["fh"], "1f", "inFoamHeuristic"),
+                       (b["jac"], "1f", "inJacobian")]
+        prog = program or self.program("water_gp" if mode == "gp" else "water")
+        return self.ctx.vertex_array(prog, content, index_buffer=b["idx"], index_element_size=4)
+
+    # ------------------------------------------------------------------------------------------------
+    def _uniforms(self, prog, frame) -> None:
+        """Every scene / Frame value the water shaders read (nothing is hard-coded in GLSL)."""
+        cam = frame.camera
+        sh, water = frame.shading, frame.water
+        eye = np.asarray(cam.eye, np.float64)
+        _write_mat(prog, "mvp", cam.view_projection)
+        _set(prog, "eyePositionW", tuple(eye))
+        _set(prog, "texCoordMulti", tuple(map(float, frame.tex_coord_multi)))
+        _set(prog, "uvOffset", tuple(map(float, frame.uv_offset)))
+        _set(prog, "fogDensity", float(sh.fog_density))
+        _set(prog, "foamModel", FOAM_MODES[sh.foam])
+        _set(prog, "foamThreshold", float(sh.foam_threshold))
+        _set(prog, "deepColour", tuple(map(float, water.deep_colour)))
+        _set(prog, "fresnelModel", FRESNEL_MODES[sh.fresnel])
+        _set(prog, "fresnelPower", float(sh.fresnel_power))
+        _set(prog, "eta", float(water.ior))
+        _set(prog, "specularModel", SPECULAR_MODES[sh.specular])
+        _set(prog, "ks", float(sh.ks))
+        _set(prog, "lightColour", tuple(map(float, frame.light_colour)))
+        _set(prog, "shininess", float(sh.shininess))
+        d = frame.sun_direction
+        _set(prog, "sunDirection", tuple(map(float, d / np.linalg.norm(d))))
+        _set(prog, "fogModel", FOG_MODES[sh.fog])
+        _set(prog, "fogColour", tuple(map(float, sh.fog_colour)))
+        self._env_uniforms(prog, frame)
+        _set(prog, "foamTex", 1)
+        if frame.waves is not None and "waveCount" in prog:
+            self._wave_uniforms(prog, frame)
+        if "normalMap" in prog:
+            _set(prog, "normalMap", 2)
+            _set(prog, "normalMapScale", float(sh.foam_tile) / float(frame.scene.waves.normal_map_tile))
+            _set(prog, "bumpyness", float(sh.bumpyness))
+
+    def _env_uniforms(self, prog, frame) -> None:
+        env = frame.environment
+        H, W = env.data.shape[:2]
+        _set(prog, "envEq", 0)
+        _set(prog, "envSize", (float(W), float(H)))
+        _write_mat(prog, "envToLocal", env.to_world.T)  # local = to_world^T d
+
+    @staticmethod
+    def wave_uniform_arrays(waves, t: float) -> dict[str, np.ndarray]:
+        """The GerstnerPerlin uniform arrays, padded to ``MAX_WAVES``: kapf, dirspeed, wavePhase.
+
+        ``wavePhase = (phase - omega t) mod 2pi`` is reduced in float64 (see ``gerstner.glsl``).
+        """
+        n = len(waves)
+        kapf = np.zeros((MAX_WAVES, 4), np.float32)
+        dirs = np.zeros((MAX_WAVES, 4), np.float32)
+        ph = np.zeros(MAX_WAVES, np.float32)
+        kapf[:n] = waves.kapf()
+        dirs[:n] = waves.dirspeed()
+        ph[:n] = np.mod(np.asarray(waves.phase, np.float64) - np.asarray(waves.omega, np.float64) * t,
+                        2.0 * np.pi)
+        return {"kapf": kapf, "dirspeed": dirs, "wavePhase": ph}
+
+    def _wave_uniforms(self, prog, frame) -> None:
+        arrs = self.wave_uniform_arrays(frame.waves, float(frame.time))
+        _set(prog, "waveCount", len(frame.waves))
+        for k, a in arrs.items():
+            if k in prog:
+                prog[k].write(a.tobytes())
+
+    def _bind_textures(self) -> None:
+        self._tex["env"][1].use(0)
+        self._tex["foam"][1].use(1)
+        if "normal" in self._tex:
+            self._tex["normal"][1].use(2)
+
+    # ------------------------------------------------------------------------------------------------
+    def draw(self, frame, framebuffer=None) -> None:
+        """Draw the prepared frame (call :meth:`prepare` first) into ``framebuffer`` (default: the cached
+        float target of the camera's size): the skybox, then the water with the depth test."""
+        mgl = self._mgl
+        cam = frame.camera
+        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height))
+        fbo.use()
+        self.ctx.viewport = (0, 0, cam.width, cam.height)
+        self.ctx.disable(mgl.BLEND | mgl.CULL_FACE)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self._bind_textures()
+        # skybox: six faces of one shared quad, no depth writes (the water always lies in front)
+        sky = self.program("sky")
+        self.ctx.disable(mgl.DEPTH_TEST)
+        _write_mat(sky, "mvp", cam.view_projection)
+        _set(sky, "eyePositionW", tuple(map(float, cam.eye)))
+        _set(sky, "skyHalfSize", SKY_FRACTION * float(cam.far))
+        self._env_uniforms(sky, frame)
+        for R in FACE_ROTATIONS.values():
+            _write_mat(sky, "faceModel", R)
+            self._sky_vao.render(mgl.TRIANGLES)
+        if self._index_count:
+            self.ctx.enable(mgl.DEPTH_TEST)
+            prog = self.program("water_gp" if self._mode == "gp" else "water")
+            self._uniforms(prog, frame)
+            self._vaos[self._mode].render(mgl.TRIANGLES)
+            self.ctx.disable(mgl.DEPTH_TEST)
+
+    def draw_trivial(self, frame, framebuffer=None) -> None:
+        """The benchmark's baseline: the same (prepared) mesh with a trivial shader, no sky, no textures."""
+        mgl = self._mgl
+        cam = frame.camera
+        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height))
+        fbo.use()
+        self.ctx.viewport = (0, 0, cam.width, cam.height)
+        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        if not self._index_count:
+            return
+        prog = self.program("trivial")
+        src = self._bufs["rest" if self._mode == "gp" else "pos"]
+        key = (src, self._bufs["idx"])
+        if self._trivial_key != key:  # rebuilt whenever a buffer it reads was reallocated
+            old = self._vaos.pop("trivial", None)
+            if old is not None:
+                old.release()
+            self._vaos["trivial"] = self.ctx.vertex_array(
+                prog, [(src, "3f", "inPosition")], index_buffer=self._bufs["idx"], index_element_size=4)
+            self._trivial_key = key
+        _write_mat(prog, "mvp", cam.view_projection)
+        _set(prog, "colour", (0.5, 0.5, 0.5))
+        self.ctx.enable(mgl.DEPTH_TEST)
+        self._vaos["trivial"].render(mgl.TRIANGLES)
+        self.ctx.disable(mgl.DEPTH_TEST)
+
+    def read(self, size: tuple[int, int], layers: bool = True, framebuffer=None) -> RenderResult:
+        """Read the float target back; the one place where GL's bottom-up rows are flipped (row 0 = top).
+
+        ``layers=False`` reads attachment 0 only (RGB + mask), for speed.
+        """
+        W, H = int(size[0]), int(size[1])
+        fbo = framebuffer if framebuffer is not None else self.target((W, H))
+        atts = range(N_ATTACHMENTS) if layers else range(1)
+        raw = {}
+        for a in atts:
+            buf = fbo.read(viewport=(0, 0, W, H), components=4, attachment=a, dtype="f4")
+            raw[a] = np.frombuffer(buf, np.float32).reshape(H, W, 4)[::-1]
+        rgb = np.ascontiguousarray(raw[0][..., :3])
+        out: dict[str, np.ndarray] = {"mask": np.ascontiguousarray(raw[0][..., 3])}
+        if layers:
+            for name, (a, sl) in LAYOUT.items():
+                if name in ("RGB", "mask"):
+                    continue
+                v = raw[a][..., sl]
+                out[name] = np.ascontiguousarray(v[..., 0] if v.shape[-1] == 1 else v)
+        return RenderResult(rgb, {k: out[k] for k in LAYER_NAMES if k in out})
+
+    def render(self, frame, layers: bool = True) -> RenderResult:
+        """Prepare, draw and read back one frame at its camera's size."""
+        self.prepare(frame)
+        self.draw(frame)
+        return self.read(frame.size, layers=layers)
+
+    def release(self) -> None:
+        """Free every GL object this renderer made (the context stays)."""
+        for v in self._vaos.values():
+            v.release()
+        for b in self._bufs.values():
+            b.release()
+        for _, t in self._tex.values():
+            t.release()
+        for f in self._targets.values():
+            for t in f.color_attachments:
+                t.release()
+            f.release()
+        for p in self._programs.values():
+            p.release()
+        self._sky_vao.release()
+        self._sky_vbo.release()
+        self._vaos, self._bufs, self._tex, self._targets, self._programs, self._src = {}, {}, {}, {}, {}, {}
+
+
+def _gpu(frame) -> bool:
+    """Whether the vertex shader displaces this Frame's mesh (GerstnerPerlin)."""
+    return frame.strategy == "gerstner_perlin"

@@ -1,0 +1,12 @@
+// Per-vertex foam factor (1 = clear water, 0 = full foam), interpolated to the pixels (shading contract):
+//   FOAM_HEURISTIC dot((0, 1, 0), N_vertex)           the thesis: tilted flanks get foam
+//   FOAM_FOLDING   clamp(J / foamThreshold, 0, 1)      J = det of the horizontal displacement map
+//   FOAM_OFF       1
+uniform int foamModel;
+uniform float foamThreshold;
+
+float foam_factor(float heuristic, float jacobian) {
+    if (foamModel == FOAM_HEURISTIC) return heuristic;
+    if (foamModel == FOAM_FOLDING) return clamp(jacobian / foamThreshold, 0.0, 1.0);
+    return 1.0;
+}

@@ -1,0 +1,17 @@
+#version 330 core
+// Skybox (spec §1): a cube centred on the camera; its six faces share ONE quad (one VBO) and each is
+// placed by its own model transform (faceModel). The interpolated cube-local position is the view ray.
+in vec3 inCorner;          // corner of the shared +Z face quad, in [-1, 1]^2 x {1}
+
+uniform mat4 mvp;          // view-projection
+uniform mat3 faceModel;    // rotation taking the shared quad to this face
+uniform vec3 eyePositionW;
+uniform float skyHalfSize; // half the cube edge, inside the far plane
+
+out vec3 vDirection;
+
+void main() {
+    vec3 d = faceModel * inCorner;
+    vDirection = d;
+    gl_Position = mvp * vec4(eyePositionW + skyHalfSize * d, 1.0);
+}
