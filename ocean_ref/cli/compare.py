@@ -1,0 +1,164 @@
+"""``ocean-ref compare``: the judge, on a scene (experiments) or on two EXR images (idiff style).
+
+The image-pair mode is implemented here and in :mod:`ocean_ref.report.image_pair`; the scene mode calls
+``ocean_ref.experiments.run_compare`` (owned by the experiments part), imported lazily.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..errors import UsageError
+from ..tolerances import load_tolerances, parse_tolerance_options
+from . import EXIT_OK, EXIT_TOLERANCE, app, guarded
+
+
+def _paragraphs(text: str) -> str:
+    """Re-flow hand-wrapped help text: blank lines separate paragraphs (Typer re-wraps each)."""
+    return "\n\n".join(" ".join(p.split()) for p in text.split("\n\n"))
+
+
+HELP = _paragraphs(r"""Compare a real-time render against its reference and judge the result by tolerances.
+
+Two modes, chosen by the first argument:
+
+* ocean-ref compare SCENE.toml [--spp N] [--size WxH] [--time T] [--experiments LIST] [--set k=v]:
+renders the scene with both renderers and runs the experiments (control, fresnel, deep, foam, fog,
+specular) into DIR (default reports/SCENE/).
+
+* ocean-ref compare TEST.exr REFERENCE.exr: compares any two EXR images of one size and the same colour
+channels. A variance (or reference_variance) layer of REFERENCE enables outside_noise_fraction and the
+z-score map. Writes into DIR (default reports/compare-TEST-vs-REFERENCE/): error.exr (layers absolute,
+relative, ciede2000, flip, zscore), test.png and reference.png previews, error_*.png false-colour maps
+with a colour bar, metrics.json, report.md and a self-contained report.html.
+
+Metrics (d = test - reference): mae, rmse, max_abs_error, relative_mse = mean d^2/(ref^2 + 0.01), psnr
+(peak 1, dB), ciede2000_mean/p95/max (linear Rec.709 -> Lab D65), hdr_flip (mean HDR-FLIP),
+outside_noise_fraction (|d| > 3 sigma of the reference in some channel), nonfinite_pixels (NaN/inf in
+either image; such pixels are left out of the other metrics).
+
+Tolerance rules: bounds come from the \[compare.default] section of tolerances.toml (--tolerances FILE
+to use another), then \[compare.SCENE.EXPERIMENT] overrides (scene mode; each must give a reason), then
+--tolerance metric=value options. A metric passes when value <= bound, psnr when value >= bound; a
+metric without a bound is reported, not judged.
+
+Exit codes: 0 every metric within tolerance; 1 some metric outside its tolerance; 2 usage error (bad
+option, unknown metric or experiment, malformed scene or tolerance file); 3 incompatible images (size or
+channels differ); 4 read, write or render error (missing or corrupt EXR, unwritable output folder).
+Results go to stdout (a table, or JSON with --json); progress and diagnostics to stderr.""")
+
+SCENE_ONLY = ("--spp", "--size", "--time", "--experiments", "--set")
+
+
+def _parse_pair(text: str | None, option: str) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise UsageError(f"{option} {text!r}: expected START,STOP (two numbers, stops)") from None
+    if not lo <= hi:
+        raise UsageError(f"{option} {text!r}: START must not exceed STOP")
+    return lo, hi
+
+
+def _fmt(v) -> str:
+    from ..report import format_value
+
+    return format_value(v)
+
+
+def print_results(metrics: dict, bounds: dict, violations: list, *, title: str) -> None:
+    """The results table (metric | value | tolerance | status) and a PASS/FAIL line on stdout."""
+    failed = {v.metric for v in violations}
+    rows = []
+    for k, val in metrics.items():
+        b = bounds.get(k)
+        status = "-" if b is None or val is None else ("FAIL" if k in failed else "ok")
+        rows.append((k, _fmt(val), f"{b.relation} {_fmt(b.value)}" if b else "", status))
+    w = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(("metric", "value", "tolerance"))]
+    print(title)
+    print(f"  {'metric':<{w[0]}}  {'value':>{w[1]}}  {'tolerance':<{w[2]}}  status")
+    for r in rows:
+        print(f"  {r[0]:<{w[0]}}  {r[1]:>{w[1]}}  {r[2]:<{w[2]}}  {r[3]}")
+    if violations:
+        print("FAIL: " + "; ".join(str(v) for v in violations))
+    else:
+        print("PASS: every bounded metric is within its tolerance")
+
+
+def _default_out(test: Path, ref: Path) -> Path:
+    return Path("reports") / f"compare-{test.stem}-vs-{ref.stem}"
+
+
+@app.command("compare", help=HELP)
+@guarded
+def compare_cmd(
+    first: Annotated[Path, typer.Argument(metavar="SCENE.toml|TEST.exr",
+                                          help="a scene file (TOML), or the test image (EXR)")],
+    second: Annotated[Path | None, typer.Argument(metavar="[REFERENCE.exr]",
+                                                  help="the reference image (image-pair mode)")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="output folder")] = None,
+    json_: Annotated[bool, typer.Option("--json", help="print the results as JSON on stdout")] = False,
+    tolerance: Annotated[list[str] | None, typer.Option(
+        "--tolerance", help="bound for this run, metric=value (repeatable)")] = None,
+    tolerances: Annotated[Path | None, typer.Option(
+        "--tolerances", help="tolerance file (default: the repository's tolerances.toml)")] = None,
+    exposure: Annotated[float, typer.Option("--exposure", help="PNG preview exposure in stops")] = 0.0,
+    flip_exposure: Annotated[str | None, typer.Option(
+        "--flip-exposure", help="fixed HDR-FLIP exposure range START,STOP in stops (default: FLIP's "
+        "automatic range from the reference; the range used is in metrics.json)")] = None,
+    spp: Annotated[int | None, typer.Option("--spp", help="scene mode: reference samples per pixel")] = None,
+    size: Annotated[str | None, typer.Option("--size", help="scene mode: image size WxH")] = None,
+    time_: Annotated[float | None, typer.Option("--time", help="scene mode: simulation time (s)")] = None,
+    experiments: Annotated[str | None, typer.Option(
+        "--experiments", help="scene mode: fresnel,deep,foam,fog,specular or all")] = None,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", help="scene mode: override, section.key=value (repeatable)")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress on stderr")] = False,
+) -> None:
+    extra = parse_tolerance_options(tolerance)
+    tol = load_tolerances(tolerances)
+    say = (lambda m: None) if quiet else (lambda m: print(f"ocean-ref compare: {m}", file=sys.stderr))
+    kind = first.suffix.lower()
+    if kind == ".exr":
+        if second is None:
+            raise UsageError(f"{first}: image-pair mode needs two images: ocean-ref compare TEST.exr "
+                             "REFERENCE.exr")
+        given = [o for o, v in zip(SCENE_ONLY, (spp, size, time_, experiments, set_), strict=True) if v]
+        if given:
+            raise UsageError(f"{', '.join(given)}: only for a scene; image-pair mode compares the files as "
+                             "they are")
+        from ..report.image_pair import compare_exr_files
+
+        res = compare_exr_files(first, second, out or _default_out(first, second), tol, extra,
+                                exposure=exposure,
+                                flip_exposure=_parse_pair(flip_exposure, "--flip-exposure"), say=say)
+        if json_:
+            print(json.dumps(res.record, indent=2))
+        else:
+            print_results(res.metrics, tol.bounds(None, None, extra), res.violations,
+                          title=f"{first} vs {second} (reference)")
+            print(f"report: {res.written['report.html']}")
+        raise typer.Exit(EXIT_OK if res.passed else EXIT_TOLERANCE)
+    if kind != ".toml":
+        raise UsageError(f"{first}: the first argument must be a scene (.toml) or an image (.exr)")
+    if second is not None:
+        raise UsageError(f"{second}: a scene takes no second argument (image-pair mode is TEST.exr "
+                         "REFERENCE.exr)")
+    try:
+        from ..experiments import run_compare
+    except ImportError as e:
+        raise UsageError("scene mode needs ocean_ref.experiments.run_compare, which is not available "
+                         f"in this installation ({e})") from None
+    code = run_compare(first, out=out, spp=spp, size=size, time=time_, experiments=experiments,
+                       overrides=list(set_ or []), tolerances=tol, tolerance_overrides=extra,
+                       json_output=json_, exposure=exposure,
+                       flip_exposure=_parse_pair(flip_exposure, "--flip-exposure"), progress=not quiet)
+    raise typer.Exit(int(code))
