@@ -14,10 +14,10 @@ HUD_BACKGROUND = (0, 0, 0, 150)  # RGBA8 of the box
 HUD_TEXT = (255, 255, 255, 255)
 
 
-def hud_lines(*, fps: float, strategy: str, scene, exposure: float, paused: bool, t: float,
+def hud_lines(*, fps: float, strategy: str, scene, eye, exposure: float, paused: bool, t: float,
               note: str | None = None) -> list[str]:
-    """The HUD text: fps, strategy, time, and every parameter the keys change."""
-    w, sh, c = scene.waves, scene.shading, scene.camera
+    """The HUD text: fps, strategy, time, camera position and every parameter the keys change."""
+    w, sh = scene.waves, scene.shading
     lines = [
         f"{fps:5.1f} fps  strategy {strategy}  t {t:7.2f} s x{scene.time.scale:g}"
         + ("  PAUSED" if paused else ""),
@@ -26,7 +26,7 @@ def hud_lines(*, fps: float, strategy: str, scene, exposure: float, paused: bool
         f"fresnel {sh.fresnel}" + (f" p={sh.fresnel_power:g}" if sh.fresnel == "power" else "")
         + f"  fog {sh.fog}" + (f" {sh.fog_density:.2g}/m" if sh.fog != "off" else "")
         + f"  bumpyness {sh.bumpyness:.2g}  exposure {exposure:+.1f}",
-        f"eye ({c.eye[0]:.1f}, {c.eye[1]:.1f}, {c.eye[2]:.1f})  h: keys",
+        f"eye ({eye[0]:.1f}, {eye[1]:.1f}, {eye[2]:.1f})  h: keys",
     ]
     if note:
         lines.append(note[:120])

@@ -1,0 +1,52 @@
+"""``ocean-ref view``: the interactive window (glfw + ModernGL), see :mod:`realtime.viewer`."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from realtime.scene import load_scene
+
+from ..errors import UsageError
+from . import app, guarded
+
+DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "scenes" / "gerstner_perlin.toml"
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``'640x360'`` -> (640, 360); :class:`UsageError` for other text or sizes outside [8, 8192]."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
+    if not m:
+        raise UsageError(f"--size: expected WxH such as 640x360 (got {text!r})")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (8 <= w <= 8192 and 8 <= h <= 8192):
+        raise UsageError(f"--size: width and height must lie in [8, 8192] (got {w}x{h})")
+    return w, h
+
+
+@app.command("view")
+@guarded
+def view_cmd(
+    scene: Annotated[Path, typer.Argument(help="scene file (TOML)")] = DEFAULT_SCENE,
+    size: Annotated[str, typer.Option("--size", help="window size WxH")] = "640x360",
+    frames: Annotated[int | None, typer.Option("--frames", min=1, help="quit after N frames")] = None,
+    screenshot_dir: Annotated[Path, typer.Option("--screenshot-dir", help="where the screenshot key "
+                                                 "(p) writes EXR + PNG")] = Path("screenshots"),
+    keys: Annotated[str | None, typer.Option("--keys", help="key script fed through the key handler, "
+                                             "one key per frame: '2,p,3,p,w*20,esc' (h: key names)")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value")] = None,
+) -> None:
+    """Open the interactive viewer on SCENE (default scenes/gerstner_perlin.toml); press h for the keys.
+
+    Needs a display; without one it exits with code 4 and points to `ocean-ref capture`.
+    """
+    from realtime.viewer import run_viewer
+    from realtime.viewer_keys import parse_key_script
+
+    wh = parse_size(size)
+    script = parse_key_script(keys) if keys else None
+    sc = load_scene(scene, set_ or [])
+    run_viewer(sc, size=wh, frames=frames, screenshot_dir=screenshot_dir, keys=script)

@@ -1,0 +1,433 @@
+"""``ocean-ref view``: OceanApp's interactive window (spec §5), on glfw + ModernGL.
+
+Per frame (the thesis' ``display``): read the clock; apply the keys; move the camera; the
+:class:`~realtime.ocean.Ocean` advances the strategy and places the projected mesh
+(``Ocean.step(t) -> Frame``); the GL renderer draws the Frame into its HDR float target; a tone-map
+pass (exposure in stops) writes display sRGB to the window; the HUD is blended on top.
+
+Two parts:
+
+* :class:`ViewerControl` -- everything the keys and the mouse change (scene, strategy, fly camera,
+  exposure, clock, pause), with no window, so that it can be tested and scripted. Key presses from
+  glfw and from a key script (``--keys``) go through the same :meth:`ViewerControl.press`.
+* :class:`Viewer` -- the window, the GL context, the render loop and the screenshots.
+
+Without a display :func:`open_window` raises :class:`~realtime.errors.GLContextError` with one line that
+points to ``ocean-ref capture`` (the CLI maps it to exit code 4).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import viewer_keys as K
+from .camera import CameraState
+from .errors import GLContextError, SceneError
+from .viewer_hud import hud_lines
+from .viewer_nav import FlyCamera, height_band
+
+MOVE_SPEED = 8.0  # m/s of W/A/S/D/Q/E
+FAST = 4.0  # speed factor while shift is held
+LOOK_SPEED = 60.0  # deg/s of the arrow keys
+MOUSE_DEG_PER_PX = 0.2
+EXPOSURE_STEP = 0.5  # stops per key press
+FPS_PERIOD = 0.5  # s between fps readings on the HUD (the HUD text changes only then)
+MAX_DT = 0.25  # s; a longer frame (a stall, a breakpoint) advances the clock by this much only
+
+NO_DISPLAY = ("ocean-ref view needs a display ({why}); without a window, render images with "
+              "`ocean-ref capture SCENE --out frame.exr`")
+
+
+def _registry() -> list[str]:
+    from .waves import STRATEGIES
+
+    return list(STRATEGIES)
+
+
+@dataclass
+class ViewerControl:
+    """The state the keys and the mouse change; window-free.
+
+    Parameters
+    ----------
+    scene : realtime.scene.Scene
+        The validated scene; every parameter change makes a new one through
+        :func:`realtime.viewer_keys.apply_step` (schema-clamped, cross-checked).
+    strategies : list of str
+        The registry's strategy names, in key order (``1`` is the first).
+    """
+
+    scene: object
+    strategies: list[str]
+    out: object = None  # where notes and the key map are printed (default sys.stdout)
+    exposure: float = 0.0
+    paused: bool = False
+    t: float = 0.0
+    fly: FlyCamera = None
+    strategy: str = ""
+    note: str | None = None
+    held: set = field(default_factory=set)
+    # what the last presses asked the window to do (the viewer clears them)
+    waves_changed: bool = False
+    strategy_changed: bool = False
+    screenshot: bool = False
+    quit: bool = False
+
+    def __post_init__(self):
+        K.check_bindings(self.strategies)
+        self.keys_of_strategy = K.strategy_keys(self.strategies)
+        if not self.strategy:
+            self.strategy = self.scene.waves.strategy
+        if self.strategy not in self.strategies:
+            raise SceneError("strategy is not in the registry", key="waves.strategy", value=self.strategy,
+                             allowed=" | ".join(self.strategies))
+        if self.fly is None:
+            self.fly = FlyCamera.from_scene(self.scene.camera)
+        self.home = self.fly
+
+    # --------------------------------------------------------------------------------------------
+    def say(self, text: str) -> None:
+        """A note for the user: printed, and shown on the HUD until the next one."""
+        self.note = text
+        print(text, file=self.out or sys.stdout, flush=True)
+
+    def press(self, key: str) -> None:
+        """One key press (glfw callback or key script); ``key`` as :func:`realtime.viewer_keys.key_name`."""
+        if key in K.MOVE_KEYS or key in K.LOOK_KEYS or key == "shift":
+            self.held.add(key)
+            return
+        if key in self.keys_of_strategy:
+            name = self.keys_of_strategy[key]
+            if name != self.strategy:
+                self.strategy = name
+                self.strategy_changed = True
+                self.scene = self.scene.with_values(waves__strategy=name)
+            self.say(f"strategy {name}")
+            return
+        if key in K.STEP_OF_KEY:
+            step = K.STEP_OF_KEY[key]
+            new, why = K.apply_step(self.scene, step)
+            if new is not self.scene:
+                self.waves_changed |= step.section == "waves"
+                self.scene = new
+            v = getattr(getattr(self.scene, step.section), step.key)
+            self.say(f"{step.dotted} = {v:.4g}" + (f"  ({why})" if why else ""))
+            return
+        action = K.ACTION_KEYS.get(key, (None,))[0]
+        if action == "cycle_fresnel":
+            self.scene = K.cycle_choice(self.scene, "shading", "fresnel")
+            self.say(f"shading.fresnel = {self.scene.shading.fresnel}")
+        elif action == "toggle_fog":
+            self.scene = self.scene.with_values(shading__fog="off" if self.scene.shading.fog != "off"
+                                                else "exp2")
+            self.say(f"shading.fog = {self.scene.shading.fog}")
+        elif action in ("exposure_down", "exposure_up"):
+            self.exposure += EXPOSURE_STEP if action == "exposure_up" else -EXPOSURE_STEP
+            self.say(f"exposure {self.exposure:+.1f} stops")
+        elif action == "pause":
+            self.paused = not self.paused
+            self.say("paused" if self.paused else "running")
+        elif action == "screenshot":
+            self.screenshot = True
+        elif action == "reset_camera":
+            self.fly = self.home
+            self.say("camera reset")
+        elif action == "help":
+            print(K.key_map_text(self.strategies), file=self.out or sys.stdout, flush=True)
+        elif action == "quit":
+            self.quit = True
+        else:
+            self.note = f"key {key!r} does nothing (h: keys)"
+
+    def release(self, key: str) -> None:
+        self.held.discard(key)
+
+    def look(self, dyaw: float, dpitch: float) -> None:
+        self.fly = self.fly.look(dyaw, dpitch)
+
+    def update(self, dt: float, max_amp: float) -> None:
+        """Advance the clock (unless paused) and fly with the held keys over ``dt`` seconds of wall time.
+
+        The camera stays in :func:`realtime.viewer_nav.height_band` of ``max_amp`` (the strategy's
+        wave band) and the scene's ``camera.max_height``.
+        """
+        dt = min(max(dt, 0.0), MAX_DT)
+        if not self.paused:
+            self.t += dt * float(self.scene.time.scale)
+        speed = MOVE_SPEED * (FAST if "shift" in self.held else 1.0) * dt
+        mv = np.zeros(3)
+        for k in self.held & K.MOVE_KEYS.keys():
+            mv += K.MOVE_KEYS[k]
+        lk = np.zeros(2)
+        for k in self.held & K.LOOK_KEYS.keys():
+            lk += K.LOOK_KEYS[k]
+        if lk.any():
+            self.fly = self.fly.look(lk[0] * LOOK_SPEED * dt, lk[1] * LOOK_SPEED * dt)
+        lo, hi = height_band(max_amp, float(self.scene.camera.max_height), float(self.scene.camera.near))
+        self.fly = self.fly.move(mv[0] * speed, mv[1] * speed, mv[2] * speed, lo, hi)
+
+    def camera(self, size: tuple[int, int]) -> CameraState:
+        """The render camera: the fly camera with the scene's lens at ``size = (W, H)``."""
+        c = self.scene.camera
+        return CameraState(self.fly.eye, self.fly.target, (0.0, 1.0, 0.0), float(c.fov), float(c.near),
+                           float(c.far), int(size[0]), int(size[1]))
+
+
+# ------------------------------------------------------------------------------------------------------
+def open_window(size: tuple[int, int], title: str = "ocean-ref view", visible: bool = True):
+    """A glfw window with a current OpenGL 3.3 core context.
+
+    Raises
+    ------
+    GLContextError
+        No display, glfw cannot start, or no OpenGL 3.3 core context; one line that names the cause
+        and points to ``ocean-ref capture``.
+    """
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise GLContextError(NO_DISPLAY.format(why="$DISPLAY is not set"))
+    try:
+        import glfw
+    except ImportError as e:
+        raise GLContextError(NO_DISPLAY.format(why=f"the glfw library is missing: {e}")) from None
+    glfw.ERROR_REPORTING = "raise"
+    try:
+        if not glfw.init():
+            raise GLContextError(NO_DISPLAY.format(why="glfw cannot initialise"))
+        glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
+        glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
+        glfw.window_hint(glfw.OPENGL_PROFILE, glfw.OPENGL_CORE_PROFILE)
+        glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
+        glfw.window_hint(glfw.VISIBLE, bool(visible))
+        glfw.window_hint(glfw.RESIZABLE, True)
+        win = glfw.create_window(int(size[0]), int(size[1]), title, None, None)
+        if not win:
+            raise GLContextError(NO_DISPLAY.format(why="no window with an OpenGL 3.3 core context"))
+        glfw.make_context_current(win)
+        glfw.swap_interval(0)
+    except glfw.GLFWError as e:
+        glfw.terminate()
+        # pyGLFW's text is "(code) b'description'"
+        why = re.sub(r"^\(\d+\) b?['\"](.*)['\"]$", r"\1", " ".join(str(e).split()))
+        raise GLContextError(NO_DISPLAY.format(why=f"glfw: {why}")) from None
+    finally:
+        glfw.ERROR_REPORTING = "warn"
+    return win
+
+
+GLFW_SPECIAL = {"space": "SPACE", "escape": "ESCAPE", "backspace": "BACKSPACE", "up": "UP", "down": "DOWN",
+                "left": "LEFT", "right": "RIGHT", "f12": "F12"}
+
+
+def glfw_key_names() -> dict[int, str]:
+    """glfw key codes -> viewer key names (glfw codes of printable keys are their US-layout ASCII)."""
+    import glfw
+
+    names = {getattr(glfw, f"KEY_{v}"): k for k, v in GLFW_SPECIAL.items()}
+    names[glfw.KEY_LEFT_SHIFT] = names[glfw.KEY_RIGHT_SHIFT] = "shift"
+    for code in range(32, 97):
+        ch = chr(code).lower()
+        if ch.isprintable() and not ch.isspace():
+            names.setdefault(code, ch)
+    return names
+
+
+class Viewer:
+    """The window, its context, the Ocean and the renderer, and the render loop.
+
+    Parameters
+    ----------
+    scene : realtime.scene.Scene
+    size : (int, int)
+        Window (and render) size in pixels.
+    screenshot_dir : path
+        Where the screenshot key writes ``view-NNN-<strategy>.exr`` and ``.png``.
+    keys : list of str, optional
+        A key script: one key name per frame (see :func:`realtime.viewer_keys.parse_key_script`).
+    """
+
+    def __init__(self, scene, size=(640, 360), screenshot_dir="screenshots", keys=None, out=None):
+        from .gl import Renderer
+        from .gl.context import wrap_context
+        from .ocean import Ocean
+        from .viewer_gl import DisplayPasses
+        from .viewer_hud import HudRaster
+
+        self.out = out or sys.stdout
+        self.size = (int(size[0]), int(size[1]))
+        self.screenshot_dir = Path(screenshot_dir)
+        self.script = list(keys or [])
+        scene = scene.with_values(camera__resolution=list(self.size))
+        # the display first: without one, say so before any other work
+        self.win = open_window(self.size)
+        import glfw
+
+        self.glfw = glfw
+        self.passes = self.renderer = None
+        try:
+            self.control = ViewerControl(scene, _registry(), out=self.out)
+            self.ctx = wrap_context()
+            self.passes = DisplayPasses(self.ctx)
+            self.renderer = Renderer(self.ctx)
+            self.ocean = Ocean(scene, self.control.strategy, size=self.size)
+            self.hud = HudRaster()
+        except BaseException:
+            self.close()
+            raise
+        self.frames = 0
+        self.fps = 0.0
+        self._key_names = glfw_key_names()
+        self._drag: tuple[float, float] | None = None
+        glfw.set_key_callback(self.win, self._on_key)
+        glfw.set_mouse_button_callback(self.win, self._on_button)
+        glfw.set_cursor_pos_callback(self.win, self._on_cursor)
+        glfw.set_framebuffer_size_callback(self.win, self._on_resize)
+        self.fb_size = tuple(glfw.get_framebuffer_size(self.win))
+
+    # glfw callbacks ---------------------------------------------------------------------------------
+    def _on_key(self, win, code, scancode, action, mods):
+        name = self._key_names.get(code)
+        if name is None:
+            return
+        if action == self.glfw.PRESS or (action == self.glfw.REPEAT and name not in K.MOVE_KEYS
+                                          and name not in K.LOOK_KEYS):
+            self.control.press(name)
+        elif action == self.glfw.RELEASE:
+            self.control.release(name)
+
+    def _on_button(self, win, button, action, mods):
+        if button == self.glfw.MOUSE_BUTTON_LEFT:
+            self._drag = self.glfw.get_cursor_pos(win) if action == self.glfw.PRESS else None
+
+    def _on_cursor(self, win, x, y):
+        if self._drag is not None:
+            x0, y0 = self._drag
+            # drag right looks right, drag up looks up (screen y grows downwards)
+            self.control.look((x - x0) * MOUSE_DEG_PER_PX, -(y - y0) * MOUSE_DEG_PER_PX)
+            self._drag = (x, y)
+
+    def _on_resize(self, win, w, h):
+        if w > 0 and h > 0:
+            self.fb_size = (int(w), int(h))
+
+    # -----------------------------------------------------------------------------------------------
+    def _sync_ocean(self) -> None:
+        """Hand the control's changes to the Ocean: scene, strategy (re-drawn when waves changed)."""
+        c = self.control
+        self.ocean.scene = c.scene
+        if c.waves_changed or c.strategy_changed:
+            # the strategy draws its waves from scene.waves; a new one starts its life cycle at t
+            self.ocean.set_strategy(c.strategy)
+            c.waves_changed = c.strategy_changed = False
+
+    def _render(self, frame):
+        """Draw the Frame into the renderer's HDR float target; return its colour texture.
+
+        The texture is GL's (row 0 at the bottom), so the tone map needs no flip; nothing is read
+        back unless a screenshot asks for it.
+        """
+        self.renderer.prepare(frame)
+        self.renderer.draw(frame)
+        return self.renderer.target(frame.size).color_attachments[0]
+
+    def write_screenshot(self, frame) -> tuple[Path, Path]:
+        """``view-NNN-<strategy>.exr`` (every layer of the render, linear) and ``.png`` (tone-mapped),
+        read back from the float target the last frame was drawn into."""
+        from .exr import tonemap_srgb, write_exr, write_png
+        from .gl.context import renderer_string
+
+        d = self.screenshot_dir
+        n = 0
+        while (d / f"view-{n:03d}-{frame.strategy}.exr").exists():
+            n += 1
+        base = d / f"view-{n:03d}-{frame.strategy}"
+        # the scene as seen: the fly camera written into [camera], so a capture can reproduce the view
+        sc = frame.scene.with_values(**self.control.fly.scene_values())
+        meta = {"tool": "ocean-ref view", "scene": sc.to_dict(), "scene_digest": sc.digest(),
+                "strategy": frame.strategy, "time": frame.time, "exposure": self.control.exposure,
+                "camera": {"eye": list(frame.camera.eye), "target": list(frame.camera.target)},
+                "renderer": renderer_string(self.ctx), "notes": list(frame.notes)}
+        result = self.renderer.read(frame.size)
+        write_exr(base.with_suffix(".exr"), result.exr_layers(), meta)
+        write_png(base.with_suffix(".png"), tonemap_srgb(result.rgb, self.control.exposure))
+        return base.with_suffix(".exr"), base.with_suffix(".png")
+
+    def run(self, frames: int | None = None) -> int:
+        """The render loop; returns the number of frames drawn. Ends on Escape, window close, after
+        ``frames`` frames, or when a key script that ends with ``escape`` gets there."""
+        glfw, c = self.glfw, self.control
+        last = time.perf_counter()
+        fps_t0, fps_n = last, 0
+        max_amp = float(self.ocean.strategy.max_amp)
+        while not glfw.window_should_close(self.win) and not c.quit:
+            if frames is not None and self.frames >= frames:
+                break
+            glfw.poll_events()
+            scripted = self.script.pop(0) if self.script else None
+            if scripted is not None and scripted != "wait":
+                c.press(scripted)
+            now = time.perf_counter()
+            c.update(now - last, max_amp)
+            last = now
+            if c.quit:
+                break
+            self._sync_ocean()
+            if self.fb_size != self.size:
+                self.size = self.fb_size
+                self.ocean.size = self.size
+            self.ocean.set_camera(c.camera(self.size))
+            frame = self.ocean.step(c.t)
+            max_amp = float(frame.max_amp)
+            hdr = self._render(frame)
+            self.ctx.screen.use()
+            self.ctx.viewport = (0, 0, *self.fb_size)
+            self.passes.tonemap(hdr, c.exposure)
+            fps_n += 1
+            if now - fps_t0 >= FPS_PERIOD:
+                self.fps, fps_t0, fps_n = fps_n / (now - fps_t0), now, 0
+            img = self.hud.update(hud_lines(fps=self.fps, strategy=c.strategy, scene=c.scene, eye=c.fly.eye,
+                                            exposure=c.exposure, paused=c.paused, t=c.t, note=c.note))
+            if img is not None:
+                self.passes.set_hud(img)
+            self.passes.draw_hud(self.fb_size)
+            glfw.swap_buffers(self.win)
+            if c.screenshot:
+                c.screenshot = False
+                exr, png = self.write_screenshot(frame)
+                c.say(f"screenshot {exr} {png}")
+            if scripted is not None and scripted != "wait":
+                c.release(scripted)
+            self.frames += 1
+        return self.frames
+
+    def close(self) -> None:
+        try:
+            for part in (self.passes, self.renderer):
+                if part is not None:
+                    part.release()
+        finally:
+            self.glfw.destroy_window(self.win)
+            self.glfw.terminate()
+
+
+def run_viewer(scene, *, size=(640, 360), frames=None, screenshot_dir="screenshots", keys=None) -> int:
+    """Open the viewer on ``scene`` and run it; return the number of frames drawn.
+
+    Raises
+    ------
+    GLContextError
+        No display or no OpenGL 3.3 context (the message points to ``ocean-ref capture``).
+    """
+    v = Viewer(scene, size=size, screenshot_dir=screenshot_dir, keys=keys)
+    try:
+        print(f"ocean-ref view: {scene.name}, {v.size[0]}x{v.size[1]}, "
+              f"{v.ctx.info.get('GL_RENDERER', '?')}; h prints the keys", flush=True)
+        return v.run(frames)
+    finally:
+        v.close()
