@@ -1,0 +1,260 @@
+"""The *physical* twin: Mitsuba path tracing of the same mesh, sky and camera (no real-time shortcut).
+
+Per term of the real-time model, what replaces it (architecture.md, "fidelity switches"):
+
+* Fresnel power term -> a smooth ``dielectric`` (int_ior = ``water.ior``, ext_ior = 1), exact Fresnel,
+  with traced wave-to-wave inter-reflections (``path``/``volpath``, ``reference.max_depth``).
+* constant deep colour -> transmitted light, ``reference.deep_model``:
+  ``emitter``: a flat, upward-facing area emitter of radiance C eta^2 just below the lowest trough, the
+  water's own footprint (no larger than the water, so no camera ray sees it past the mesh edge); the
+  eta^2 cancels the radiance compression 1/eta^2 of the transmission into the water, so the smooth
+  surface reproduces F L + (1 - F) C exactly in expectation (recipes §4, option A; Veach 1997 §5.2);
+  ``medium``: a homogeneous water body, sigma_a = ``water.absorption`` and sigma_s = ``water.scattering``
+  (defaults from pure-water absorption, Pope & Fry 1997, and pure-seawater scattering, Morel 1974 /
+  Smith & Baker 1981, at about 600/550/450 nm), a Rayleigh-like phase function (molecular scattering,
+  Morel 1974) and a black floor at ``water.depth``: the body colour is then physical.
+* foam heuristic -> a Lambertian foam layer of albedo ``shading.foam_albedo`` (whitecaps: 0.4-0.6 in the
+  visible, Whitlock et al. 1982; Koepke 1984 for the effective albedo) mixed into the water BSDF with the
+  weight foam_tex(uv) * (1 - foamFactor) by :mod:`ocean_ref.twin.foam_bsdf` (unbiased; ``blendbsdf`` is not).
+* Phong glint -> the microfacet term: ``roughdielectric`` (Beckmann) with alpha from the Phong exponent n.
+  The thesis' lobe (R_l.V)^n spans about twice the half-vector angle, so it equals a Blinn-Phong
+  distribution of exponent 4n (cos^n 2t ~ cos^4n t near the peak); Walter et al. 2007, eq. 25, then give
+  alpha_b = sqrt(2 / (4n + 2)) (n = 200 -> 0.050). With ``specular = off`` the surface is smooth.
+* sun: ``sun.radiance = 0`` means the sun is already in the sky map (the shipped sky), no emitter is
+  added; otherwise a disk of that radiance (times ``sun.colour``) and ``sun.angular_diameter`` is
+  rasterised into the sky map conserving its irradiance E = L Omega_sun, so it is both seen in
+  reflections of the smooth surface and importance-sampled by the envmap emitter.
+* exp2 fog -> a homogeneous participating medium, sigma_t = fog_density ln 2 (so the transmittance is
+  exp2(-density d), exactly the real-time fog factor), single-scattering albedo ``shading.fog_colour``,
+  isotropic phase, inside a null-BSDF sphere around the eye and the water that is also the sensor's
+  medium (recipes §6); rendered with ``volpath``. The sky beyond the sphere is reached unfogged.
+* GerstnerPerlin bump map -> a ``normalmap`` BSDF with the Frame's normal map, re-expressed in
+  Mitsuba's (dp/du, n x dp/du, n) frame with the bumpyness baked in (see :func:`mitsuba_normal_map`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import RenderError
+from . import foam_bsdf
+from .scene import camera_to_world, envmap_dict, make_mesh, sensor_dict, set_mesh_buffers, structure_key
+from .shading import foam_factor_per_vertex, uses_bump_map
+
+LN2 = math.log(2.0)
+EMITTER_GAP = 0.05  # m between the lowest trough and the deep-water emitter
+
+
+def phong_to_beckmann_alpha(shininess: float) -> float:
+    """Beckmann roughness of the thesis' Phong glint (R_l.V)^n: alpha = sqrt(2 / (4n + 2)) (Walter 2007)."""
+    return math.sqrt(2.0 / (4.0 * float(shininess) + 2.0))
+
+
+def relative_eta(frame) -> float:
+    return float(frame.water.ior) / 1.0
+
+
+def sun_in_sky(env, direction, radiance_rgb, angular_diameter_deg: float) -> np.ndarray:
+    """A copy of the sky with a sun disk of radiance ``radiance_rgb`` added, conserving E = L Omega_sun.
+
+    The disk (usually smaller than a texel) is splatted onto the 4 texels around its direction with the
+    bilinear weights of the lookup; each gets w L Omega_sun / Omega_texel, Omega_texel =
+    (2 pi / W)(pi / (H - 1)) sin(theta) for Mitsuba's row placement theta_i = pi i / (H - 1).
+    """
+    data = np.array(env.data, np.float64)
+    H, W = data.shape[:2]
+    d = np.asarray(direction, np.float64)
+    d = d / np.linalg.norm(d)
+    v = d @ env.to_world  # local direction
+    u = (math.atan2(v[0], -v[2]) / (2 * math.pi)) % 1.0
+    th = math.acos(max(-1.0, min(1.0, v[1])))
+    x, y = u * W - 0.5, th / math.pi * (H - 1)
+    x0, y0 = math.floor(x), math.floor(y)
+    fx, fy = x - x0, y - y0
+    omega_sun = 2.0 * math.pi * (1.0 - math.cos(math.radians(angular_diameter_deg) / 2.0))
+    L = np.asarray(radiance_rgb, np.float64)
+    for (dx, dy), w in (((0, 0), (1 - fx) * (1 - fy)), ((1, 0), fx * (1 - fy)), ((0, 1), (1 - fx) * fy),
+                        ((1, 1), fx * fy)):
+        row = min(max(y0 + dy, 0), H - 1)
+        sin_t = max(math.sin(math.pi * row / (H - 1)), math.sin(math.pi / (2 * (H - 1))))  # pole rows
+        omega_texel = (2 * math.pi / W) * (math.pi / (H - 1)) * sin_t
+        data[row, (x0 + dx) % W] += w * L * omega_sun / omega_texel
+    return data.astype(np.float32)
+
+
+def mitsuba_normal_map(frame) -> np.ndarray:
+    """The Frame's normal map as Mitsuba's ``normalmap`` expects it, bumpyness included.
+
+    The contract: N' = normalize(b (T n.x + B n.y) + N n.z) with T = dP/dz0, B = dP/dx0. Mitsuba's
+    shading frame on this mesh is s = dp/du ~ B (u = x0 / foam_tile), t = n x s ~ -T, so the texel
+    becomes normalize(b n.y, -b n.x, n.z) (exact where T, B, N are orthonormal; a flat sea's frame is).
+    """
+    n = np.asarray(frame.normal_map, np.float64) * 2.0 - 1.0
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    b = float(frame.shading.bumpyness)
+    m = np.stack([b * n[..., 1], -b * n[..., 0], n[..., 2]], -1)
+    m /= np.maximum(np.linalg.norm(m, axis=-1, keepdims=True), 1e-12)
+    return ((m + 1.0) * 0.5).astype(np.float32)
+
+
+def foam_vertex_weight(frame) -> np.ndarray:
+    """1 - foamFactor per vertex, clipped to [0, 1] (the per-vertex factor of the foam weight)."""
+    return np.clip(1.0 - foam_factor_per_vertex(frame), 0.0, 1.0).astype(np.float32)
+
+
+def _shading_key(frame) -> tuple:
+    sc = frame.scene
+    d = sc.to_dict()
+    return (structure_key(frame), id(frame.environment), str(d["shading"]), str(d["water"]), str(d["sun"]),
+            str(d["reference"]), frame.strategy, frame.normal_map is not None)
+
+
+class PhysicalScene:
+    """The path-traced Mitsuba scene of a Frame; :meth:`update` moves the mesh in place when it can."""
+
+    def __init__(self, mi, frame):
+        if not frame.visible or len(frame.indices) == 0:
+            raise RenderError("physical mode: the frame holds no water mesh (the camera sees only sky)")
+        self.mi = mi
+        foam_bsdf.register(mi)
+        self._build(frame)
+
+    # -- pieces ----------------------------------------------------------------------------------
+    def _water_bsdf(self, frame):
+        mi = self.mi
+        sh = frame.shading
+        eta = relative_eta(frame)
+        if sh.specular == "phong":
+            water = {"type": "roughdielectric", "distribution": "beckmann",
+                     "alpha": phong_to_beckmann_alpha(sh.shininess), "int_ior": eta, "ext_ior": 1.0}
+        else:
+            water = {"type": "dielectric", "int_ior": eta, "ext_ior": 1.0}
+        if sh.foam != "off":
+            foam = np.array(frame.foam_texture, np.float32)[..., None].copy()  # writable (H, W, 1)
+            tex = {"type": "bitmap", "bitmap": mi.Bitmap(foam),
+                   "raw": True, "filter_type": "bilinear", "wrap_mode": "repeat"}
+            water = {"type": "foamblend", "water": water,
+                     "foam": {"type": "diffuse", "reflectance": float(sh.foam_albedo)},
+                     "foam_texture": tex,
+                     "vertex_weight": {"type": "mesh_attribute", "name": "vertex_foam"}}
+        if uses_bump_map(frame):
+            scale = frame.shading.foam_tile / frame.scene.waves.normal_map_tile
+            nm = {"type": "bitmap", "bitmap": mi.Bitmap(mitsuba_normal_map(frame)), "raw": True,
+                  "filter_type": "bilinear", "wrap_mode": "repeat",
+                  "to_uv": mi.ScalarTransform4f().scale([scale, scale, 1.0])}
+            water = {"type": "normalmap", "normalmap": nm, "bsdf": water}
+        return mi.load_dict(water)
+
+    def _sky(self, frame):
+        sun = frame.sun
+        if sun.radiance > 0.0:
+            data = sun_in_sky(frame.environment, frame.sun_direction,
+                              np.asarray(sun.colour) * sun.radiance, sun.angular_diameter)
+            return envmap_dict(self.mi, frame.environment, data)
+        return envmap_dict(self.mi, frame.environment)
+
+    def _floor_positions(self, frame, y: float) -> np.ndarray:
+        P = np.array(frame.positions, np.float32)
+        P[:, 1] = y
+        return P
+
+    def _build(self, frame) -> None:
+        mi = self.mi
+        sh, water, ref = frame.shading, frame.water, frame.scene.reference
+        self.key = _shading_key(frame)
+        E = np.asarray(frame.camera.eye, np.float64)
+        self.fog = sh.fog == "exp2" and sh.fog_density > 0.0
+        self.medium_deep = ref.deep_model == "medium"
+        fog_med = None
+        if self.fog:
+            fog_med = mi.load_dict({"type": "homogeneous", "sigma_t": float(sh.fog_density) * LN2,
+                                    "albedo": {"type": "rgb", "value": list(np.clip(sh.fog_colour, 0, 1))},
+                                    "phase": {"type": "isotropic"}})
+        props = {"bsdf": self._water_bsdf(frame)}
+        if fog_med is not None:
+            props["exterior"] = fog_med
+        if self.medium_deep:
+            a = np.asarray(water.absorption, np.float64)
+            s = np.asarray(water.scattering, np.float64)
+            t = a + s
+            alb = np.where(t > 0, s / np.where(t > 0, t, 1.0), 0.0)
+            props["interior"] = mi.load_dict({"type": "homogeneous",
+                                              "sigma_t": {"type": "rgb", "value": list(t)},
+                                              "albedo": {"type": "rgb", "value": list(alb)},
+                                              "phase": {"type": "rayleigh"}})
+        self.mesh = make_mesh(mi, "ocean", frame.positions, frame.indices, frame.normals, frame.uvs, props)
+        if sh.foam != "off":
+            self.mesh.add_attribute("vertex_foam", 1, self._attr(foam_vertex_weight(frame)))
+        d = {"type": "scene", "ocean": self.mesh, "sky": self._sky(frame)}
+        y_min = float(np.min(frame.positions[:, 1]))
+        if self.medium_deep:
+            # black floor of the water body; its normal points up into the water (its exterior)
+            self.floor_y = -float(water.depth) if -float(water.depth) < y_min else y_min - EMITTER_GAP
+            fl = {"bsdf": mi.load_dict({"type": "diffuse", "reflectance": 0.0}),
+                  "exterior": props["interior"]}
+        else:
+            # C eta^2 cancels the 1/eta^2 radiance compression of the transmission (recipes §4 A)
+            self.floor_y = y_min - EMITTER_GAP
+            C = np.asarray(water.deep_colour, np.float64) * relative_eta(frame) ** 2
+            fl = {"bsdf": mi.load_dict({"type": "diffuse", "reflectance": 0.0}),
+                  "emitter": mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": list(C)}})}
+        d["floor"] = make_mesh(mi, "floor", self._floor_positions(frame, self.floor_y), frame.indices,
+                               props=fl)
+        sampler = {"type": "independent", "sample_count": 1}
+        if self.fog:
+            r = float(np.max(np.linalg.norm(frame.positions.astype(np.float64) - E, axis=1)))
+            r = max(r, abs(E[1] - self.floor_y)) * 1.05 + 1.0
+            self.fog_radius = r
+            d["fogball"] = {"type": "sphere", "center": list(E), "radius": r, "bsdf": {"type": "null"},
+                            "interior": fog_med}
+        d["sensor"] = sensor_dict(mi, frame.camera, sampler=sampler, medium=fog_med)
+        media = self.fog or self.medium_deep
+        d["integrator"] = {"type": "volpath" if media else "path", "max_depth": int(ref.max_depth)}
+        self.scene = mi.load_dict(d)
+        self.params = mi.traverse(self.scene)
+        self.eye = tuple(frame.camera.eye)
+        self.frame = frame
+
+    def _attr(self, a: np.ndarray):
+        if self.mi.variant().startswith("scalar"):
+            return a.astype(np.float64).tolist()
+        return self.mi.Float(np.ascontiguousarray(a, np.float32))
+
+    # -- per frame -------------------------------------------------------------------------------
+    def update(self, frame) -> bool:
+        """Move to ``frame`` in place through ``mi.traverse`` (True), or rebuild (False).
+
+        In place needs the same vertex/face counts, projection, sky, shading and (with fog) the same eye,
+        and a floor still below the lowest trough.
+        """
+        if not frame.visible or len(frame.indices) == 0:
+            raise RenderError("physical mode: the frame holds no water mesh (the camera sees only sky)")
+        y_min = float(np.min(frame.positions[:, 1]))
+        same = (_shading_key(frame) == self.key and y_min > self.floor_y
+                and (not self.fog or tuple(frame.camera.eye) == self.eye))
+        if not same:
+            self._build(frame)
+            return False
+        p = self.params
+        set_mesh_buffers(p, frame.positions, frame.indices, frame.normals, frame.uvs, prefix="ocean.")
+        if frame.shading.foam != "off":
+            p["ocean.vertex_foam"] = flat_attr(p, "ocean.vertex_foam", foam_vertex_weight(frame))
+        set_mesh_buffers(p, self._floor_positions(frame, self.floor_y), frame.indices, prefix="floor.")
+        p["sensor.to_world"] = camera_to_world(self.mi, frame.camera)
+        p.update()
+        self.frame = frame
+        return True
+
+    def render_pass(self, spp: int, seed: int) -> np.ndarray:
+        """One pass of ``spp`` samples per pixel with sampler seed ``seed``: (H, W, 3) float32 mean."""
+        img = self.mi.render(self.scene, seed=int(seed), spp=int(spp))
+        a = np.array(img, dtype=np.float32)
+        if a.ndim != 3 or a.shape[2] < 3:
+            raise RenderError(f"Mitsuba returned an image of shape {a.shape}, expected (H, W, 3)")
+        return a[..., :3]
+
+
+def flat_attr(params, key: str, a: np.ndarray):
+    return type(params[key])(np.ascontiguousarray(a.ravel()))
