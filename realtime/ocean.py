@@ -145,7 +145,7 @@ class Ocean:
         proj = cam.with_(far=float(sc.projector.far))
         s = self.strategy
         max_amp, offset = float(s.max_amp), float(s.horizontal_offset)
-        notes = list(self.environment.notes)
+        notes = list(self.environment.notes) + list(getattr(s, "notes", ()))  # e.g. the steepness cap
         if cam is not self.camera:
             notes.append(f"camera height capped to camera.max_height={sc.camera.max_height:g} m")
         visible = self.mesh.update_mesh_position(proj, max_amp, offset)
@@ -166,20 +166,31 @@ class Ocean:
         x0, z0 = m.x.ravel(), m.z.ravel()
         rest = np.stack([x0, np.zeros_like(x0), z0], axis=-1)
         surf = s.surface(x0, z0, self.time)
-        N = np.asarray(surf.normals, np.float64)
-        N = N / np.linalg.norm(N, axis=-1, keepdims=True)
         _check_finite(surf, s.name, self.time)
+        N = np.asarray(surf.normals, np.float64)
+        length = np.sqrt(np.einsum("ij,ij->i", N, N))
+        if not np.all(length > 0.0):
+            raise OceanError(f"strategy '{s.name}' produced {int((~(length > 0)).sum())} zero-length normals "
+                             f"at t={self.time:g} s")
+        N = N / length[:, None]
         tile = float(sc.shading.foam_tile)
-        # grid coordinates in units of the first placement's step (the thesis' texture coordinates)
-        grid_uvs = m.grid_coords() * (np.asarray(m.initial_step) / tile)
         x_min, _, z_min, _ = m.bounds
         return Frame(visible=True, grid_shape=m.shape, rest_positions=freeze(rest),
                      positions=freeze(surf.positions), normals=freeze(N),
                      tangents=freeze(surf.tangents), binormals=freeze(surf.binormals),
-                     grid_uvs=freeze(grid_uvs), indices=_indices(m.resolution),
+                     grid_uvs=self._grid_uvs(tile), indices=_indices(m.resolution),
                      foam_heuristic=freeze(N @ UP),  # foamFactor = dot((0, 1, 0), N) per vertex
                      jacobian=freeze(surf.jacobian), tex_coord_multi=m.tex_coord_multi,
                      uv_offset=(x_min / tile, z_min / tile), notes=tuple(notes), **common)
+
+
+    def _grid_uvs(self, tile: float) -> np.ndarray:
+        """(col, row) * initial_step / tile: fixed once the mesh has its initial step, so cached."""
+        key = (self.mesh.resolution, self.mesh.initial_step, tile)
+        if getattr(self, "_uv_key", None) != key:
+            self._uv_key = key
+            self._uv = freeze(self.mesh.grid_coords() * (np.asarray(self.mesh.initial_step) / tile))
+        return self._uv
 
 
 def _check_finite(surf, name: str, t: float) -> None:
