@@ -13,7 +13,9 @@ uniform vec4 dirspeed[MAX_WAVES];
 uniform float wavePhase[MAX_WAVES];
 
 void gerstner(vec2 x0, out vec3 P, out vec3 T, out vec3 B, out float J) {
-    P = vec3(x0.x, 0.0, x0.y);
+    // the displacement is summed on its own and added to x0 once: summing the small terms onto a
+    // ~100 m coordinate would round each of them to its float32 ulp
+    vec3 dP = vec3(0.0);
     B = vec3(1.0, 0.0, 0.0);
     T = vec3(0.0, 0.0, 1.0);
     for (int i = 0; i < waveCount; ++i) {
@@ -23,11 +25,12 @@ void gerstner(vec2 x0, out vec3 P, out vec3 T, out vec3 B, out float J) {
         float theta = k * dot(D, x0) + wavePhase[i];
         float s = sin(theta);
         float c = cos(theta);
-        P += vec3(-a * D.x * s, a * c, -a * D.y * s);
+        dP += vec3(-a * D.x * s, a * c, -a * D.y * s);
         float akc = a * k * c;
         float aks = a * k * s;
         B += vec3(-akc * D.x * D.x, -aks * D.x, -akc * D.x * D.y);
         T += vec3(-akc * D.x * D.y, -aks * D.y, -akc * D.y * D.y);
     }
+    P = vec3(x0.x, 0.0, x0.y) + dP;
     J = B.x * T.z - T.x * B.z;
 }

@@ -1,0 +1,122 @@
+"""``ocean-ref capture``: one headless real-time frame as a multi-layer linear EXR and an sRGB PNG preview."""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from realtime.scene import STRATEGIES, load_scene
+
+from ..errors import UsageError
+from . import app, guarded
+
+_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+SIZE_RANGE = (8, 8192)  # the scene schema's camera.resolution bounds
+EXR_LAYERS = ("RGB", "P", "N", "foam", "fresnel", "fog", "distance", "mask")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'WxH' -> (W, H); raises UsageError for anything else or sizes outside [8, 8192]."""
+    m = _SIZE.match(text or "")
+    if not m:
+        raise UsageError(f"--size must look like WIDTHxHEIGHT, e.g. 640x360 (got {text!r})")
+    w, h = int(m.group(1)), int(m.group(2))
+    lo, hi = SIZE_RANGE
+    if not (lo <= w <= hi and lo <= h <= hi):
+        raise UsageError(f"--size {w}x{h} is out of range; width and height must be in [{lo}, {hi}]")
+    return w, h
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of the packages that determine a capture."""
+    import platform
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for p in ("ocean-ref", "numpy", "moderngl", "glcontext", "OpenEXR"):
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def capture_metadata(scene, frame, *, supersample: int, renderer: str, command: str) -> dict:
+    """The EXR metadata of a capture: scene (to_dict + digest), time, strategy, GL renderer, versions."""
+    import datetime
+
+    return {
+        "kind": "realtime-capture",
+        "scene": scene.to_dict(),
+        "scene_digest": scene.digest(),
+        "scene_file": scene.source,
+        "time": frame.time,
+        "strategy": frame.strategy,
+        "size": [frame.camera.width, frame.camera.height],
+        "supersample": supersample,
+        "visible": frame.visible,
+        "notes": list(frame.notes),
+        "gl_renderer": renderer,
+        "versions": package_versions(),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "command": command,
+    }
+
+
+@app.command("capture")
+@guarded
+def capture_cmd(
+    scene: Annotated[Path, typer.Argument(help="scene file (TOML)")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="output EXR; the PNG preview goes beside it")],
+    time_: Annotated[float | None, typer.Option("--time", "-t", help="simulation time (s); default "
+                                                "the scene's time.t")] = None,
+    strategy: Annotated[str | None, typer.Option("--strategy", help="wave strategy: "
+                                                 + " | ".join(STRATEGIES))] = None,
+    size: Annotated[str | None, typer.Option("--size", help="image size WIDTHxHEIGHT (default: the "
+                                             "scene's camera.resolution)")] = None,
+    supersample: Annotated[int | None, typer.Option("--supersample", help="samples per pixel per axis "
+                                                    "(default: the scene's shading.supersample)")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value "
+                                                   "(repeatable)")] = None,
+) -> None:
+    """Render SCENE headless and write a linear EXR (layers RGB, P, N, foam, fresnel, fog, distance,
+    mask) and a tone-mapped sRGB PNG preview. Paths written go to stdout, progress to stderr."""
+    from realtime.capture import capture, shared_renderer
+    from realtime.exr import tonemap_srgb, write_exr, write_png
+    from realtime.gl.context import renderer_string
+    from realtime.ocean import build_frame
+
+    wh = parse_size(size) if size is not None else None
+    overrides = list(set_ or [])
+    if strategy is not None:
+        if strategy not in STRATEGIES:
+            raise UsageError(f"--strategy {strategy!r} is unknown; allowed: {' | '.join(STRATEGIES)}")
+        overrides.append(f'waves.strategy="{strategy}"')
+    sc = load_scene(scene, overrides)
+    k = int(sc.shading.supersample if supersample is None else supersample)
+    if not 1 <= k <= 16:
+        raise UsageError(f"--supersample must be in [1, 16] (got {k})")
+    if out.suffix.lower() != ".exr":
+        raise UsageError(f"--out must name an .exr file (got {str(out)!r})")
+    r = shared_renderer()  # first: no EGL fails before any work
+    t0 = time.perf_counter()
+    frame = build_frame(sc, t=time_, size=wh)
+    t1 = time.perf_counter()
+    res = capture(frame, supersample=k, renderer=r)
+    t2 = time.perf_counter()
+    print(f"capture: {sc.name} t={frame.time:g}s strategy={frame.strategy} {frame.camera.width}x"
+          f"{frame.camera.height} supersample={k}: frame {t1 - t0:.2f}s, render {t2 - t1:.2f}s "
+          f"({renderer_string(r.ctx)})", file=sys.stderr)
+    meta = capture_metadata(sc, frame, supersample=k, renderer=renderer_string(r.ctx),
+                            command=" ".join(["ocean-ref"] + sys.argv[1:]))
+    layers = res.exr_layers()
+    write_exr(out, {n: layers[n] for n in EXR_LAYERS}, meta)
+    png = out.with_suffix(".png")
+    write_png(png, tonemap_srgb(res.rgb))
+    print(str(out))
+    print(str(png))
