@@ -99,16 +99,25 @@ class ViewerControl:
         print(text, file=self.out or sys.stdout, flush=True)
 
     def press(self, key: str) -> None:
-        """One key press (glfw callback or key script); ``key`` as :func:`realtime.viewer_keys.key_name`."""
+        """One key press (glfw callback or key script); ``key`` as :func:`realtime.viewer_keys.key_name`.
+
+        A change the scene model refuses is reported as a note; the state stays as it was.
+        """
+        try:
+            self._press(key)
+        except SceneError as e:
+            self.say(f"refused: {e}")
+
+    def _press(self, key: str) -> None:
         if key in K.MOVE_KEYS or key in K.LOOK_KEYS or key == "shift":
             self.held.add(key)
             return
         if key in self.keys_of_strategy:
             name = self.keys_of_strategy[key]
             if name != self.strategy:
+                self.scene = self.scene.with_values(waves__strategy=name)  # validated first
                 self.strategy = name
                 self.strategy_changed = True
-                self.scene = self.scene.with_values(waves__strategy=name)
             self.say(f"strategy {name}")
             return
         if key in K.STEP_OF_KEY:
@@ -428,6 +437,11 @@ def run_viewer(scene, *, size=(640, 360), frames=None, screenshot_dir="screensho
     try:
         print(f"ocean-ref view: {scene.name}, {v.size[0]}x{v.size[1]}, "
               f"{v.ctx.info.get('GL_RENDERER', '?')}; h prints the keys", flush=True)
-        return v.run(frames)
+        t0 = time.perf_counter()
+        n = v.run(frames)
+        wall = time.perf_counter() - t0
+        print(f"ocean-ref view: {n} frames in {wall:.2f} s ({n / max(wall, 1e-9):.1f} fps on average)",
+              flush=True)
+        return n
     finally:
         v.close()

@@ -3,6 +3,7 @@ window under Xvfb driven by real key presses (xdotool), and the no-display messa
 
 from __future__ import annotations
 
+import io
 import math
 import os
 import queue
@@ -22,7 +23,7 @@ from realtime.camera import CameraState
 from realtime.errors import SceneError
 from realtime.exr import tonemap_srgb
 from realtime.scene import SCHEMA, STRATEGIES, load_scene
-from realtime.viewer import EXPOSURE_STEP, MAX_DT, MOVE_SPEED, ViewerControl
+from realtime.viewer import EXPOSURE_STEP, MAX_DT, MOUSE_DEG_PER_PX, MOVE_SPEED, ViewerControl
 from realtime.viewer_hud import HUD_BACKGROUND, HudRaster, hud_lines
 from realtime.viewer_nav import CLEARANCE, FlyCamera, forward_of, height_band, right_of
 
@@ -36,8 +37,6 @@ def scene():
 
 
 def control(scene, out=None):
-    import io
-
     return ViewerControl(scene, list(STRATEGIES), out=out or io.StringIO())
 
 
@@ -122,6 +121,15 @@ def test_digit_keys_switch_strategies_in_registry_order(scene):
         assert c.strategy == name and c.scene.waves.strategy == name
     assert c.strategy_changed
     assert "strategy gerstner_perlin" in c.out.getvalue()
+
+
+def test_a_refused_strategy_key_keeps_the_state(scene):
+    # a registry name the scene schema does not know: the key is refused with a note, nothing changes
+    c = ViewerControl(scene, list(STRATEGIES) + ["bogus"], out=io.StringIO())
+    before = (c.strategy, c.scene)
+    c.press(str(len(STRATEGIES) + 1))
+    assert (c.strategy, c.scene) == before and not c.strategy_changed
+    assert c.note.startswith("refused") and "waves.strategy" in c.note
 
 
 def test_fresnel_cycle_fog_toggle_exposure_pause(scene):
@@ -457,12 +465,31 @@ def test_viewer_under_xvfb_switches_every_strategy_and_screenshots(xvfb, tmp_pat
         if use_xdotool:
             _xdo(xvfb.display, "key", "h")
             out.wait(r"^\s+p\s+screenshot")
+            # mouse look: drag 50 px right and 20 px up, then a screenshot records the new view
+            _xdo(xvfb.display, "mousemove", "--window", win, "100", "100", "mousedown", "1",
+                 "mousemove", "--window", win, "150", "80", "mouseup", "1", "key", "p")
+            m = out.wait(r"^screenshot (\S+\.exr) (\S+\.png)$")
+            dragged = Path(m.group(1))
             _xdo(xvfb.display, "key", "Escape")
         assert proc.wait(30) == 0, proc.stderr.read()
+        out.wait(r"^ocean-ref view: \d+ frames in ")
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(10)
+    if use_xdotool:
+        from realtime.exr import read_exr
+
+        def yaw_pitch(exr):
+            cam = read_exr(exr).metadata["camera"]
+            f = np.subtract(cam["target"], cam["eye"])
+            f /= np.linalg.norm(f)
+            return math.degrees(math.atan2(f[2], f[0])), math.degrees(math.asin(f[1]))
+
+        y0, p0 = yaw_pitch(pngs[names[-1]][1])
+        y1, p1 = yaw_pitch(dragged)
+        assert y1 - y0 == pytest.approx(50 * MOUSE_DEG_PER_PX, abs=1e-6)  # drag right looks right
+        assert p1 - p0 == pytest.approx(20 * MOUSE_DEG_PER_PX, abs=1e-6)  # drag up looks up
     imgs = {}
     for name, (png, exr) in pngs.items():
         assert png.is_file() and exr.is_file()
@@ -483,3 +510,26 @@ def test_viewer_under_xvfb_switches_every_strategy_and_screenshots(xvfb, tmp_pat
             if a < b:
                 d = np.abs(imgs[a] - imgs[b]).mean()
                 assert d > 1.0, (a, b, d)
+
+
+@pytest.mark.window
+def test_key_script_and_frame_limit(xvfb, tmp_path):
+    # the key script goes through the same handler: a wind step, a screenshot, then --frames ends the run
+    shots = tmp_path / "shots"
+    p = subprocess.run(_viewer_cmd(str(SCENE), "--size", "96x54", "--frames", "6", "--keys", "x,wait,p",
+                                   "--screenshot-dir", str(shots), "--set", "mesh.resolution=16"),
+                       env={**os.environ, "DISPLAY": xvfb.display}, cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    wind = load_scene(SCENE).waves.wind_direction + 15.0
+    assert f"waves.wind_direction = {wind:g}" in p.stdout
+    assert re.search(r"^ocean-ref view: 6 frames in ", p.stdout, re.M)
+    from realtime.exr import read_exr
+
+    (exr,) = shots.glob("view-000-*.exr")
+    img = read_exr(exr)
+    assert img.rgb.shape == (54, 96, 3) and np.isfinite(img.rgb).all()
+    assert {"RGB", "P", "N", "foam", "fresnel", "fog", "distance", "mask"} <= set(img.layers)
+    assert img.metadata["scene"]["waves"]["wind_direction"] == wind
+    assert img.metadata["scene"]["camera"]["eye"] == pytest.approx(list(load_scene(SCENE).camera.eye))
+    assert (shots / exr.name.replace(".exr", ".png")).is_file()
