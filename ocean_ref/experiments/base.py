@@ -1,0 +1,181 @@
+"""What every experiment shares: the all-exact base shading, the render cache, and the result records.
+
+An experiment isolates one real-time shortcut. It starts from the **base** shading, in which every
+switchable term is exact or absent (Fresnel exact, no foam, no fog, no Phong highlight), and switches
+only the term under study on both sides: the real-time renderer gets the shortcut, the reference gets
+the exact or physical term. Everything else is the same Frame (one mesh, one sky, one camera:
+:meth:`realtime.frame.Frame.with_scene` never moves the geometry), so the difference is the price of
+that one term. The ``control`` experiment compares the two renderers in the base shading itself: it
+must be ~0, or no other number of the report can be trusted.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# Every switch of the shading contract in its exact (or absent) state: the common starting point.
+BASE = {"shading__fresnel": "exact", "shading__foam": "off", "shading__fog": "off",
+        "shading__specular": "off"}
+
+
+def with_base(**changes) -> dict:
+    """The base shading with ``changes`` (``section__key=value``) on top: one term switched."""
+    return {**BASE, **changes}
+
+
+def _key(values: dict) -> tuple:
+    return tuple(sorted(values.items()))
+
+
+@dataclass
+class Timings:
+    """Wall-clock seconds of each stage of a compare (the benchmark reports these)."""
+
+    frame: float = 0.0
+    realtime: float = 0.0
+    reference: float = 0.0
+    metrics: float = 0.0
+    report: float = 0.0
+    realtime_renders: int = 0
+    reference_renders: int = 0
+
+    def to_dict(self) -> dict:
+        d = dict(self.__dict__)
+        d["total"] = self.frame + self.realtime + self.reference + self.metrics + self.report
+        return d
+
+
+class Renders:
+    """One Frame and every render an experiment asks for, each made once and cached.
+
+    Parameters
+    ----------
+    scene : realtime.scene.Scene
+        The scene as the user gave it (its own switches are the "as configured" renders).
+    size : (int, int)
+        Image size (W, H).
+    time : float
+        Simulation time of the Frame (s).
+    spp : int
+        Samples per pixel of the physical reference.
+    progress : bool
+        Progress lines on stderr.
+    variant : str
+        Mitsuba variant request (``ocean_ref.variant.choose_variant``).
+    """
+
+    def __init__(self, scene, size: tuple[int, int], time_s: float, spp: int, *, progress: bool = True,
+                 variant: str = "auto", timings: Timings | None = None):
+        from realtime.ocean import build_frame
+
+        self.scene = scene
+        self.size = (int(size[0]), int(size[1]))
+        self.spp = int(spp)
+        self.seed = int(scene.reference.seed)
+        self.progress = progress
+        self.variant = variant
+        self.timings = timings or Timings()
+        t0 = time.perf_counter()
+        self.frame = build_frame(scene, t=time_s, size=self.size)
+        self.timings.frame += time.perf_counter() - t0
+        self._gl: dict = {}
+        self._ref: dict = {}
+
+    def say(self, msg: str) -> None:
+        if self.progress:
+            print(f"ocean-ref compare: {msg}", file=sys.stderr, flush=True)
+
+    def frame_with(self, values: dict):
+        """The Frame with other scene values (validated by the scene model)."""
+        return self.frame.with_scene(self.scene.with_values(**values)) if values else self.frame
+
+    def realtime(self, **values):
+        """The real-time (GL) render with the scene's values changed by ``values`` (``section__key``)."""
+        k = _key(values)
+        if k not in self._gl:
+            from realtime.capture import capture
+
+            what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in k) or "as configured"
+            self.say(f"real-time render {what}")
+            t0 = time.perf_counter()
+            self._gl[k] = capture(self.frame_with(values), supersample=1)
+            self.timings.realtime += time.perf_counter() - t0
+            self.timings.realtime_renders += 1
+        return self._gl[k]
+
+    def reference(self, mode: str, **values):
+        """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: spp)."""
+        k = (mode, *_key(values))
+        if k not in self._ref:
+            from ..twin.render import render_reference
+
+            what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
+            self.say(f"reference render ({mode}{'' if mode == 'matched' else f', {self.spp} spp'}) {what}")
+            t0 = time.perf_counter()
+            self._ref[k] = render_reference(self.frame_with(values), mode=mode, spp=self.spp, seed=self.seed,
+                                            variant=self.variant, progress=self.progress)
+            self.timings.reference += time.perf_counter() - t0
+            self.timings.reference_renders += 1
+        return self._ref[k]
+
+
+def water_mask(*results) -> np.ndarray:
+    """Pixels that show water in every given render (their ``mask`` layers > 0.5)."""
+    m = None
+    for r in results:
+        w = np.asarray(r.layers["mask"]) > 0.5
+        m = w if m is None else (m & w)
+    return m
+
+
+@dataclass
+class Comparison:
+    """One test image against one reference image over a set of pixels."""
+
+    label: str  # e.g. "power p=5 vs exact"
+    test: np.ndarray  # (H, W, 3) linear radiance
+    reference: np.ndarray  # (H, W, 3)
+    variance: np.ndarray | None  # variance of (test - reference) from the noisy side(s), or None
+    mask: np.ndarray  # (H, W) bool: the pixels the metrics count
+    metrics: dict = field(default_factory=dict)
+    bands: list = field(default_factory=list)
+    noise_sigma: float | None = None  # mean sqrt(variance) over the mask: the noise floor of the MAE
+
+    @property
+    def noise_ok(self) -> bool | None:
+        """True when the reference noise is below the error this comparison reports (None: no noise)."""
+        if self.noise_sigma is None or "mae" not in self.metrics:
+            return None
+        return bool(self.noise_sigma < self.metrics["mae"])
+
+
+@dataclass
+class Figure:
+    name: str  # file stem, e.g. "fresnel_curves"
+    png: bytes
+    caption: str
+
+
+@dataclass
+class ExperimentResult:
+    """What one experiment found: its comparisons (the first is the headline) and its own numbers."""
+
+    name: str
+    isolates: str  # one line: which term, what against what
+    test_label: str
+    reference_label: str
+    comparisons: list[Comparison]
+    numbers: dict = field(default_factory=dict)  # experiment-specific analyses (JSON-able)
+    figures: list[Figure] = field(default_factory=list)
+    layers: dict = field(default_factory=dict)  # extra per-pixel layers for the experiment's EXR
+    notes: list[str] = field(default_factory=list)
+    distance: np.ndarray | None = None  # (H, W) per-pixel distance for band tables
+    incidence_deg: np.ndarray | None = None  # (H, W) incidence angle for band tables
+
+    @property
+    def headline(self) -> Comparison:
+        return self.comparisons[0]
