@@ -1,0 +1,333 @@
+"""Image metrics against known answers, published test data and an independent tool (OpenImageIO idiff)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from ocean_ref import metrics as M
+from ocean_ref.errors import IncompatibleImagesError, MetricError
+from realtime.exr import write_exr
+
+RNG = np.random.default_rng(20260213)
+
+
+def _pair(shape=(24, 32, 3), sigma=0.05, scale=1.0):
+    ref = (RNG.random(shape) * scale).astype(np.float32)
+    test = (ref + RNG.normal(0.0, sigma, shape)).astype(np.float32)
+    return test, ref
+
+
+# --- known answers --------------------------------------------------------------------------------------
+
+def test_constant_offset_known_answers():
+    ref = np.full((4, 5, 3), 0.5)
+    test = ref + 0.1
+    assert M.compute("mae", test, ref) == pytest.approx(0.1, rel=1e-12)
+    assert M.compute("rmse", test, ref) == pytest.approx(0.1, rel=1e-12)
+    assert M.compute("max_abs_error", test, ref) == pytest.approx(0.1, rel=1e-12)
+    assert M.compute("psnr", test, ref) == pytest.approx(20.0, rel=1e-12)  # 10 log10(1 / 0.01)
+    assert M.compute("psnr", test, ref, peak=2.0) == pytest.approx(20.0 + 20 * np.log10(2.0), rel=1e-12)
+    # relMSE: 0.1^2 / (0.5^2 + 0.01) = 0.01 / 0.26
+    assert M.compute("relative_mse", test, ref) == pytest.approx(0.01 / 0.26, rel=1e-12)
+
+
+def test_mixed_errors_hand_computed():
+    ref = np.zeros((1, 2, 3))
+    test = np.array([[[0.1, -0.2, 0.3], [0.0, 0.0, 0.6]]])
+    assert M.mae(test, ref) == pytest.approx(1.2 / 6)
+    assert M.rmse(test, ref) == pytest.approx(np.sqrt((0.01 + 0.04 + 0.09 + 0.36) / 6))
+    assert M.max_abs_error(test, ref) == pytest.approx(0.6)
+    assert M.relative_mse(test, ref) == pytest.approx((0.01 + 0.04 + 0.09 + 0.36) / 0.01 / 6)
+
+
+def test_identical_images():
+    t, r = _pair()
+    assert M.psnr(r, r) == float("inf")
+    for name in ("mae", "rmse", "relative_mse", "ciede2000_mean", "ciede2000_max", "hdr_flip"):
+        assert M.compute(name, r.copy(), r) == 0.0, name
+
+
+def test_unknown_metric_lists_allowed():
+    t, r = _pair()
+    with pytest.raises(MetricError, match="unknown metric 'ssim'.*mae.*hdr_flip"):
+        M.compute("ssim", t, r)
+
+
+def test_registry_complete_and_dispatch_equals_function():
+    t, r = _pair()
+    assert set(M.METRICS) == set(M.METRIC_INFO)
+    assert M.compute("rmse", t, r) == M.METRICS["rmse"](t, r) == M.rmse(t, r)
+    assert M.METRIC_INFO["psnr"].better == "higher" and M.METRIC_INFO["mae"].better == "lower"
+
+
+# --- OpenImageIO idiff: an independent implementation of mean / RMS / PSNR / max ------------------------
+
+@pytest.mark.skipif(shutil.which("idiff") is None, reason="OpenImageIO idiff not installed")
+def test_agrees_with_idiff(tmp_path):
+    t, r = _pair((30, 40, 3), sigma=0.08, scale=1.5)  # values above 1: idiff's peak is max(1, max)
+    write_exr(tmp_path / "a.exr", {"RGB": t})
+    write_exr(tmp_path / "b.exr", {"RGB": r})
+    out = subprocess.run(["idiff", "-v", "-a", str(tmp_path / "a.exr"), str(tmp_path / "b.exr")],
+                         capture_output=True, text=True, timeout=60).stdout
+    num = r"([-+0-9.eE]+|inf)"
+    mean = float(re.search(r"Mean error = " + num, out).group(1))
+    rms = float(re.search(r"RMS error = " + num, out).group(1))
+    psnr = float(re.search(r"Peak SNR = " + num, out).group(1))
+    mx = float(re.search(r"Max error\s+= " + num, out).group(1))
+    peak = max(1.0, float(t.max()), float(r.max()))  # OIIO ImageBufAlgo::compare: maxval starts at 1
+    assert M.mae(t, r) == pytest.approx(mean, rel=2e-6)
+    assert M.rmse(t, r) == pytest.approx(rms, rel=2e-6)
+    assert M.max_abs_error(t, r) == pytest.approx(mx, rel=2e-6)
+    assert M.psnr(t, r, peak=peak) == pytest.approx(psnr, abs=1e-4)
+    assert abs(M.psnr(t, r) - psnr) > 0.5  # the peak matters here: the test does compare it
+
+
+# --- CIEDE2000: Sharma, Wu, Dalal (2005), Table 1 -------------------------------------------------------
+
+SHARMA = [  # L1, a1, b1, L2, a2, b2, dE00
+    (50.0000, 2.6772, -79.7751, 50.0000, 0.0000, -82.7485, 2.0425),
+    (50.0000, 3.1571, -77.2803, 50.0000, 0.0000, -82.7485, 2.8615),
+    (50.0000, 2.8361, -74.0200, 50.0000, 0.0000, -82.7485, 3.4412),
+    (50.0000, 0.0000, 0.0000, 50.0000, -1.0000, 2.0000, 2.3669),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0009, 7.1792),
+    (50.0000, 2.4900, -0.0010, 50.0000, -2.4900, 0.0011, 7.2195),  # hue-angle discontinuity
+    (50.0000, 2.5000, 0.0000, 73.0000, 25.0000, -18.0000, 27.1492),
+    (50.0000, 2.5000, 0.0000, 61.0000, -5.0000, 29.0000, 22.8977),
+    (60.2574, -34.0099, 36.2677, 60.4626, -34.1751, 39.4387, 1.2644),
+    (2.0776, 0.0795, -1.1350, 0.9033, -0.0636, -0.5514, 0.9082),
+]
+
+
+def test_ciede2000_sharma_pairs():
+    data = np.array(SHARMA)
+    lab1, lab2, want = data[:, :3], data[:, 3:6], data[:, 6]
+    np.testing.assert_allclose(M.delta_e_2000(lab1, lab2), want, atol=5e-5)
+    np.testing.assert_allclose(M.delta_e_2000(lab2, lab1), want, atol=5e-5)  # symmetric
+    # n-d: the same pairs as a (2, 5, 3) image
+    np.testing.assert_allclose(M.delta_e_2000(lab1.reshape(2, 5, 3), lab2.reshape(2, 5, 3)),
+                               want.reshape(2, 5), atol=5e-5)
+
+
+def _lab_by_hand(rgb):
+    # IEC 61966-2-1 matrix, D65 white from its chromaticity (0.3127, 0.3290), CIE 1976 L*a*b*.
+    m = np.array([[0.4124, 0.3576, 0.1805], [0.2126, 0.7152, 0.0722], [0.0193, 0.1192, 0.9505]])
+    x, y = 0.3127, 0.3290
+    white = np.array([x / y, 1.0, (1 - x - y) / y])
+    t = (rgb @ m.T) / white
+    f = np.where(t > (6 / 29) ** 3, np.cbrt(t), t / (3 * (6 / 29) ** 2) + 4 / 29)
+    return np.stack([116 * f[..., 1] - 16, 500 * (f[..., 0] - f[..., 1]), 200 * (f[..., 1] - f[..., 2])], -1)
+
+
+def test_lab_from_linear_rec709_matches_hand_conversion():
+    rgb = np.concatenate([RNG.random((50, 3)) * 2.0, [[1, 1, 1], [0, 0, 0], [0.001, 0.002, 0.0005]]])
+    np.testing.assert_allclose(M.lab_from_linear_rec709(rgb), _lab_by_hand(rgb), atol=2e-3)
+    np.testing.assert_allclose(M.lab_from_linear_rec709(np.ones(3))[0], 100.0, atol=1e-6)
+    # negative radiance is clamped to 0 first
+    np.testing.assert_allclose(M.lab_from_linear_rec709(np.array([-0.5, 0.2, 0.3])),
+                               M.lab_from_linear_rec709(np.array([0.0, 0.2, 0.3])))
+
+
+def test_ciede2000_reductions():
+    t, r = _pair((20, 30, 3), sigma=0.03)
+    de = M.ciede2000_map(t, r)
+    assert de.shape == (20, 30)
+    assert M.ciede2000_mean(t, r) == pytest.approx(de.mean())
+    assert M.ciede2000_p95(t, r) == pytest.approx(np.percentile(de, 95))
+    assert M.ciede2000_max(t, r) == pytest.approx(de.max())
+    assert M.ciede2000_mean(t, r) < M.ciede2000_p95(t, r) < M.ciede2000_max(t, r)
+    with pytest.raises(MetricError, match="3 colour channels"):
+        M.ciede2000_mean(t[..., :2], r[..., :2])
+
+
+# --- HDR-FLIP -------------------------------------------------------------------------------------------
+
+def test_flip_identical_is_zero_and_returns_parameters():
+    _, r = _pair((32, 48, 3), scale=4.0)
+    m, params = M.hdr_flip_map(r, r)
+    assert m.shape == (32, 48) and float(m.max()) == 0.0
+    assert params["start_exposure"] <= params["stop_exposure"] and params["num_exposures"] >= 1
+
+
+def test_flip_fixed_exposure_passed_and_returned():
+    t, r = _pair((32, 48, 3), sigma=0.1, scale=4.0)
+    m, params = M.hdr_flip_map(t, r, exposure=(-3.0, 1.0))
+    assert (params["start_exposure"], params["stop_exposure"]) == (-3.0, 1.0)
+    assert 0.0 < float(m.mean()) < 1.0 and float(m.min()) >= 0.0
+    p = M.PairErrors(t, r, flip_exposure=(-3.0, 1.0))
+    assert p.metric("hdr_flip") == pytest.approx(float(m.mean()))
+    assert p.flip_parameters == params
+    # more noise, more error at a fixed range
+    t2 = (r + RNG.normal(0.0, 0.4, r.shape)).astype(np.float32)
+    assert M.hdr_flip(t2, r, flip_exposure=(-3.0, 1.0)) > float(m.mean())
+    with pytest.raises(MetricError, match="start <= stop"):
+        M.hdr_flip_map(t, r, exposure=(1.0, -1.0))
+
+
+def test_flip_stack_uses_one_exposure_range():
+    t, r = _pair((2, 16, 24, 3), sigma=0.1, scale=2.0)
+    stack, params = M.hdr_flip_map(t, r, exposure=(-2.0, 0.5))
+    for i in range(2):
+        single, _ = M.hdr_flip_map(t[i], r[i], exposure=(-2.0, 0.5))
+        np.testing.assert_allclose(stack[i], single)
+    assert stack.shape == (2, 16, 24)
+
+
+# --- n-d inputs, masks, NaN policy ----------------------------------------------------------------------
+
+def test_nd_stack_equals_flattened_images():
+    t, r = _pair((3, 8, 10, 3))
+    flat_t, flat_r = t.reshape(1, -1, 3), r.reshape(1, -1, 3)
+    for name in ("mae", "rmse", "relative_mse", "psnr", "ciede2000_mean", "ciede2000_p95"):
+        assert M.compute(name, t, r) == pytest.approx(M.compute(name, flat_t, flat_r), rel=1e-12), name
+
+
+def test_single_channel_and_1d():
+    r = np.linspace(0.0, 1.0, 11)
+    t = r + 0.05
+    assert M.mae(t, r) == pytest.approx(0.05)
+    assert M.mae(t.reshape(1, 11), r.reshape(1, 11)) == pytest.approx(0.05)
+    with pytest.raises(MetricError, match="3 colour channels"):
+        M.ciede2000_mean(t.reshape(1, 11), r.reshape(1, 11))
+
+
+def test_mask_equals_subset():
+    t, r = _pair((10, 12, 3))
+    mask = np.zeros((10, 12), bool)
+    mask[2:7, 3:9] = True
+    sub_t, sub_r = t[2:7, 3:9], r[2:7, 3:9]
+    for name in ("mae", "rmse", "max_abs_error", "relative_mse", "ciede2000_mean"):
+        assert M.compute(name, t, r, mask=mask) == pytest.approx(M.compute(name, sub_t, sub_r)), name
+    with pytest.raises(MetricError, match="selects no finite pixels"):
+        M.mae(t, r, mask=np.zeros((10, 12), bool))
+    with pytest.raises(MetricError, match="does not match the pixel shape"):
+        M.mae(t, r, mask=np.ones((10, 11), bool))
+    with pytest.raises(MetricError, match="boolean"):
+        M.mae(t, r, mask=np.ones((10, 12)))
+
+
+def test_shape_mismatch_is_incompatible():
+    t, r = _pair((10, 12, 3))
+    with pytest.raises(IncompatibleImagesError, match=r"\(10, 11, 3\)"):
+        M.mae(t[:, :11], r)
+
+
+def test_nan_raise_and_omit():
+    t, r = _pair((10, 12, 3))
+    t = t.copy()
+    t[1, 2, 0] = np.nan
+    t[4, 5, :] = np.inf
+    r = r.copy()
+    r[9, 9, 2] = -np.inf
+    with pytest.raises(MetricError, match=r"test: 2 of 120 pixels are not finite \(1 with NaN, 1 with inf\), "
+                                          r"first at pixel \(1, 2\)"):
+        M.mae(t, r)
+    good = np.ones((10, 12), bool)
+    good[1, 2] = good[4, 5] = good[9, 9] = False
+    for name in ("mae", "rmse", "relative_mse", "ciede2000_mean", "hdr_flip"):
+        v = M.compute(name, t, r, nan_policy="omit")
+        assert np.isfinite(v), name
+        if name != "hdr_flip":  # FLIP filters across pixels, so only the reductions match exactly
+            assert v == pytest.approx(M.compute(name, t[good][None], r[good][None])), name
+    assert M.nonfinite_pixels(t, r, nan_policy="omit") == 3
+    with pytest.raises(MetricError, match="nan_policy"):
+        M.mae(t, r, nan_policy="ignore")
+
+
+# --- noise: outside fraction and z-score ----------------------------------------------------------------
+
+def test_outside_noise_fraction_exact_count():
+    r = np.zeros((2, 5, 3))
+    var = np.full(r.shape, 0.01)  # sigma 0.1, 3 sigma = 0.3
+    t = r.copy()
+    t[0, 0, 1] = 0.31   # outside
+    t[0, 1, 2] = -0.5   # outside
+    t[1, 4, 0] = 0.29   # inside
+    assert M.outside_noise_fraction(t, r, variance=var) == pytest.approx(2 / 10)
+    # variance of the pixel shape is broadcast over channels
+    assert M.outside_noise_fraction(t, r, variance=var[..., 0]) == pytest.approx(2 / 10)
+    with pytest.raises(MetricError, match="needs the variance"):
+        M.outside_noise_fraction(t, r)
+    with pytest.raises(MetricError, match="negative"):
+        M.outside_noise_fraction(t, r, variance=-var)
+
+
+def test_outside_noise_fraction_of_pure_noise():
+    n = 200_000
+    r = np.full((n, 1, 3), 0.5)
+    sigma = 0.02
+    t = r + RNG.normal(0.0, sigma, r.shape)
+    expect = 1.0 - (1.0 - 0.0026998) ** 3  # P(|z| > 3) per channel, three independent channels
+    got = M.outside_noise_fraction(t, r, variance=np.full(r.shape, sigma**2))
+    assert got == pytest.approx(expect, abs=4 * np.sqrt(expect * (1 - expect) / n))
+
+
+def test_zscore_and_relative_maps():
+    t, r = _pair((6, 7, 3), sigma=0.1)
+    var = RNG.uniform(0.001, 0.02, r.shape)
+    var[0, 0, :] = 0.0
+    t[0, 0, :] = r[0, 0, :] + np.array([0.0, 0.5, -0.5])
+    p = M.PairErrors(t, r, var)
+    z = p.zscore
+    d = t.astype(np.float64) - r
+    np.testing.assert_allclose(z[1:], d[1:] / np.sqrt(var[1:]))
+    np.testing.assert_array_equal(z[0, 0], [0.0, M.ZSCORE_CLIP, -M.ZSCORE_CLIP])
+    assert np.mean(p.relative**2) == pytest.approx(p.metric("relative_mse"))
+    maps = p.maps()
+    assert set(maps) == {"absolute", "relative", "ciede2000", "flip", "zscore"}
+    assert all(m.dtype == np.float32 for m in maps.values())
+    assert "zscore" not in M.PairErrors(t, r).maps()
+
+
+# --- bands ----------------------------------------------------------------------------------------------
+
+def test_incidence_angle_and_distance():
+    n = np.array([[[0.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]])
+    p = np.array([[[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+    eye = np.array([0.0, 3.0, 3.0])
+    ang = M.incidence_angle_deg(n, p, eye)
+    np.testing.assert_allclose(ang[0, :2], [45.0, np.degrees(np.arccos(3 / np.sqrt(27)))])
+    assert np.isnan(ang[0, 2])  # zero normal: no angle, in no band
+    np.testing.assert_allclose(M.distance_from_eye(p, eye)[0], [np.sqrt(18), np.sqrt(27), np.sqrt(18)])
+    # a normal facing away gives the same angle (|cos|)
+    assert M.incidence_angle_deg(-n[:, :1], p[:, :1], eye)[0, 0] == pytest.approx(45.0)
+
+
+def test_band_table_known_errors():
+    h, w = 4, 10
+    ref = np.full((h, w, 3), 0.25)
+    dist = np.tile(np.arange(w, dtype=float), (h, 1))  # columns 0..9 m
+    err = np.where(dist < 5, 0.01, 0.1)[..., None]     # near: 0.01, far: 0.1
+    test = ref + err
+    ang = np.full((h, w), 80.0)
+    ang[0, 0] = np.nan
+    pair = M.PairErrors(test, ref)
+    rows = M.band_table(pair, {"distance_m": (dist, [0, 5, 9]), "incidence_deg": (ang, [0, 45, 90])},
+                        metrics=("mae", "rmse"))
+    near, far, low, high = rows
+    assert (near["pixels"], far["pixels"]) == (20, 20)  # last band includes its upper edge (9)
+    assert near["mae"] == pytest.approx(0.01) and far["mae"] == pytest.approx(0.1)
+    assert near["fraction"] == pytest.approx(0.5)
+    assert low["pixels"] == 0 and low["mae"] is None  # empty band: None, not NaN
+    assert high["pixels"] == 39
+    mask = dist >= 5
+    rows = M.band_table(pair, {"distance_m": (dist, [0, 5, 9])}, metrics=("mae",), mask=mask)
+    assert rows[0]["pixels"] == 0 and rows[1]["mae"] == pytest.approx(0.1)
+    with pytest.raises(MetricError, match="strictly increasing"):
+        M.band_table(pair, {"d": (dist, [0, 5, 5])})
+    with pytest.raises(MetricError, match="does not match the pixel shape"):
+        M.band_table(pair, {"d": (dist[:, :5], [0, 5])})
+
+
+def test_compute_all_applicable_and_deterministic():
+    t, r = _pair((16, 20, 3))
+    a = M.compute_all(M.PairErrors(t, r, np.full(r.shape, 1e-3)))
+    b = M.compute_all(M.PairErrors(t, r, np.full(r.shape, 1e-3)))
+    assert a == b and set(a) == set(M.METRIC_NAMES)
+    assert "outside_noise_fraction" not in M.compute_all(M.PairErrors(t, r))
+    assert set(M.compute_all(M.PairErrors(t[..., 0], r[..., 0]))) == {
+        "mae", "rmse", "max_abs_error", "relative_mse", "psnr", "nonfinite_pixels"}
