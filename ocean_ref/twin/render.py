@@ -58,13 +58,18 @@ class Reference:
 
 
 def _versions() -> dict:
+    import platform
+    from importlib import metadata
+
     import drjit as dr
     import mitsuba as mi
 
-    from .. import __version__
-
-    return {"ocean_ref": __version__, "mitsuba": mi.__version__, "drjit": dr.__version__,
-            "numpy": np.__version__}
+    try:
+        own = metadata.version("ocean-ref")
+    except metadata.PackageNotFoundError:
+        own = "not installed"
+    return {"ocean-ref": own, "mitsuba": mi.__version__, "drjit": dr.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
 
 
 def pass_plan(spp: int, passes: int | None = None) -> list[int]:
