@@ -292,7 +292,8 @@ class Viewer:
         self.frames = 0
         self.fps = 0.0
         self._key_names = glfw_key_names()
-        self._drag: tuple[float, float] | None = None
+        self._dragging = False
+        self._cursor = tuple(glfw.get_cursor_pos(self.win))
         glfw.set_key_callback(self.win, self._on_key)
         glfw.set_mouse_button_callback(self.win, self._on_button)
         glfw.set_cursor_pos_callback(self.win, self._on_cursor)
@@ -311,15 +312,17 @@ class Viewer:
             self.control.release(name)
 
     def _on_button(self, win, button, action, mods):
+        # the drag starts at the position of the last motion event, not glfw.get_cursor_pos(): that
+        # asks the server for the pointer *now*, past motion events still queued behind the press
         if button == self.glfw.MOUSE_BUTTON_LEFT:
-            self._drag = self.glfw.get_cursor_pos(win) if action == self.glfw.PRESS else None
+            self._dragging = action == self.glfw.PRESS
 
     def _on_cursor(self, win, x, y):
-        if self._drag is not None:
-            x0, y0 = self._drag
+        x0, y0 = self._cursor
+        self._cursor = (x, y)
+        if self._dragging:
             # drag right looks right, drag up looks up (screen y grows downwards)
             self.control.look((x - x0) * MOUSE_DEG_PER_PX, -(y - y0) * MOUSE_DEG_PER_PX)
-            self._drag = (x, y)
 
     def _on_resize(self, win, w, h):
         if w > 0 and h > 0:

@@ -470,6 +470,13 @@ def test_viewer_under_xvfb_switches_every_strategy_and_screenshots(xvfb, tmp_pat
                  "mousemove", "--window", win, "150", "80", "mouseup", "1", "key", "p")
             m = out.wait(r"^screenshot (\S+\.exr) (\S+\.png)$")
             dragged = Path(m.group(1))
+            # a resized window renders at its new size
+            _xdo(xvfb.display, "windowsize", "--sync", win, "200", "120")
+            _xdo(xvfb.display, "key", "p")
+            m = out.wait(r"^screenshot (\S+\.exr) (\S+\.png)$")
+            from PIL import Image
+
+            assert Image.open(m.group(2)).size == (200, 120)
             _xdo(xvfb.display, "key", "Escape")
         assert proc.wait(30) == 0, proc.stderr.read()
         out.wait(r"^ocean-ref view: \d+ frames in ")
