@@ -18,7 +18,8 @@ G = 9.81  # gravity (m/s^2)
 
 @dataclass(frozen=True, eq=False)
 class Surface:
-    """The displaced surface at the grid points (all arrays (N, ...), float64).
+    """The displaced surface at the grid points (all arrays (N, ...), in the strategy's dtype:
+    float32 on the per-frame path, float64 when the strategy was made with ``dtype=np.float64``).
 
     ``binormals`` is dP/dx0 and ``tangents`` dP/dz0 (spec §2.4: B and T), ``normals = T x B``
     normalised (points up). ``jacobian`` is the determinant of the horizontal map (x0, z0) -> (x, z):
@@ -83,6 +84,11 @@ class WaveStrategy(ABC):
     def horizontal_offset(self) -> float:
         """Bound on the horizontal displacement (the mesh's safety offset); 0 for height fields."""
         return 0.0
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """Sentences the Frame carries about what the strategy did (e.g. a steepness limit)."""
+        return ()
 
     def wave_set(self) -> WaveSet | None:
         """Current per-wave parameters (None for strategies without discrete waves)."""

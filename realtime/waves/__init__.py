@@ -1,0 +1,46 @@
+"""The five water strategies of spec §2 and their registry.
+
+``STRATEGIES`` maps the names of :data:`realtime.scene.STRATEGIES` to classes;
+``make_strategy(name, scene.waves)`` builds one. All share :class:`base.WaveStrategy`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from realtime.errors import SceneError
+
+from .base import G, Surface, WaveSet, WaveStrategy
+from .flat import FlatWater
+from .gerstner import Gerstner
+from .sines import SumSinus
+
+STRATEGIES: dict[str, type[WaveStrategy]] = {
+    cls.name: cls for cls in (FlatWater, SumSinus, Gerstner)
+}
+
+
+def make_strategy(name: str, waves, *, dtype=np.float32) -> WaveStrategy:
+    """Build the strategy ``name`` for the ``[waves]`` section ``waves``.
+
+    Parameters
+    ----------
+    name : one of ``STRATEGIES``.
+    waves : the scene's ``[waves]`` section (``realtime.scene.Waves``).
+    dtype : float32 (per-frame path, default) or float64 (tests, analysis).
+
+    Raises
+    ------
+    SceneError
+        Unknown name (the message lists the names).
+    """
+    try:
+        cls = STRATEGIES[name]
+    except (KeyError, TypeError):
+        raise SceneError("unknown wave strategy", key="waves.strategy", value=name,
+                         allowed=" | ".join(STRATEGIES)) from None
+    return cls(waves, dtype=dtype)
+
+
+__all__ = ["G", "STRATEGIES", "Surface", "WaveSet", "WaveStrategy", "make_strategy", "FlatWater",
+           "SumSinus", "Gerstner"]
