@@ -439,13 +439,14 @@ def test_viewer_under_xvfb_switches_every_strategy_and_screenshots(xvfb, tmp_pat
     names = list(REGISTRY)
     shots = tmp_path / "shots"
     use_xdotool = shutil.which("xdotool") is not None
-    args = [str(SCENE), "--size", "320x180", "--screenshot-dir", str(shots), "--frames", "5000",
-            "--set", "mesh.resolution=64"]
+    # no --frames: the test ends the viewer with Escape (and kills it if anything goes wrong)
+    args = [str(SCENE), "--size", "320x180", "--screenshot-dir", str(shots), "--set", "mesh.resolution=64"]
     if not use_xdotool:  # fall back to the key script, through the same key handler
         args += ["--keys", ",".join(f"{i},wait*2,p,wait*2" for i in range(1, len(names) + 1)) + ",esc"]
     env = {**os.environ, "DISPLAY": xvfb.display}
+    err = open(tmp_path / "stderr.txt", "w+")  # a file: an unread pipe could fill and block the viewer
     proc = subprocess.Popen(_viewer_cmd(*args), env=env, cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=err, text=True)
     out = Lines(proc.stdout)
     pngs = {}
     try:
@@ -478,12 +479,13 @@ def test_viewer_under_xvfb_switches_every_strategy_and_screenshots(xvfb, tmp_pat
 
             assert Image.open(m.group(2)).size == (200, 120)
             _xdo(xvfb.display, "key", "Escape")
-        assert proc.wait(30) == 0, proc.stderr.read()
+        assert proc.wait(30) == 0, (tmp_path / "stderr.txt").read_text()
         out.wait(r"^ocean-ref view: \d+ frames in ")
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(10)
+        err.close()
     if use_xdotool:
         from realtime.exr import read_exr
 
