@@ -118,7 +118,8 @@ def read_exr(path: str | Path) -> ExrImage:
     layers: dict[str, np.ndarray] = {}
     if all(c in chans for c in "RGB"):
         names = ["R", "G", "B"] + (["A"] if "A" in chans else [])
-        layers["RGBA" if "A" in chans else "RGB"] = np.stack([chans.pop(c) for c in names], -1)
+        key = "RGBA" if "A" in chans else "RGB"  # before the pops below remove "A"
+        layers[key] = np.stack([chans.pop(c) for c in names], -1)
     groups: dict[str, dict[str, np.ndarray]] = {}
     for k, v in chans.items():
         base, _, sfx = k.rpartition(".")
