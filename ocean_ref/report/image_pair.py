@@ -82,7 +82,7 @@ def check_compatible(a: ExrImage, a_path: Path, b: ExrImage, b_path: Path) -> tu
     nb, cb = _colour_layer(b, b_path)
     if ca.shape[:2] != cb.shape[:2]:
         raise IncompatibleImagesError(f"{a_path} is {_size(ca)} but {b_path} is {_size(cb)} pixels")
-    if na != nb:
+    if na != nb or ca.shape[-1] != cb.shape[-1]:
         raise IncompatibleImagesError(f"{a_path} has channels {','.join(na)} but {b_path} has "
                                       f"{','.join(nb)}")
     return ca[..., :3], cb[..., :3]

@@ -1,0 +1,239 @@
+"""``ocean-ref compare A.exr B.exr``: exit codes, outputs, atomicity, determinism; the tolerance file."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ocean_ref.cli import app
+from ocean_ref.errors import ToleranceError
+from ocean_ref.tolerances import DEFAULT_PATH, load_tolerances, parse_tolerance_options
+from realtime.exr import read_exr, write_exr
+
+ROOT = Path(__file__).resolve().parents[1]
+RNG = np.random.default_rng(5)
+H, W = 24, 40
+
+
+def _run(*args):
+    return CliRunner().invoke(app, ["compare", *map(str, args), "--quiet"])
+
+
+@pytest.fixture()
+def images(tmp_path):
+    """ref.exr (with variance and capture-like layers), close.exr (within tolerance), far.exr (outside)."""
+    ref = (RNG.random((H, W, 3)) * 0.8 + 0.1).astype(np.float32)
+    var = np.full((H, W, 3), 1e-6, np.float32)
+    dist = np.tile(np.linspace(1.0, 500.0, W, dtype=np.float32), (H, 1))
+    mask = np.ones((H, W), np.float32)
+    mask[:4] = 0.0  # top rows are sky
+    write_exr(tmp_path / "ref.exr", {"RGB": ref, "variance": var, "distance": dist, "mask": mask})
+    write_exr(tmp_path / "close.exr", {"RGB": ref + np.float32(1e-5)})
+    write_exr(tmp_path / "far.exr", {"RGB": ref + np.float32(0.05)})
+    return tmp_path
+
+
+def test_within_tolerance_exit_0_and_outputs(images):
+    out = images / "out"
+    r = _run(images / "close.exr", images / "ref.exr", "--out", out)
+    assert r.exit_code == 0, r.output
+    assert "PASS" in r.stdout
+    names = {p.name for p in out.iterdir()}
+    assert {"error.exr", "metrics.json", "report.md", "report.html", "test.png", "reference.png",
+            "error_absolute.png", "error_relative.png", "error_ciede2000.png", "error_flip.png",
+            "error_zscore.png"} <= names
+    assert not [n for n in names if n.startswith(".")]  # no temporary files
+    err = read_exr(out / "error.exr")
+    assert {"absolute", "relative", "ciede2000", "flip", "zscore"} <= set(err.layers)
+    np.testing.assert_allclose(err.layers["absolute"], 1e-5, rtol=0.1)
+    np.testing.assert_allclose(err.layers["zscore"], 1e-5 / 1e-3, rtol=0.1)
+    rec = json.loads((out / "metrics.json").read_text())
+    assert rec["passed"] is True and rec["violations"] == []
+    assert rec["metrics"]["mae"] == pytest.approx(1e-5, rel=0.1)
+    assert rec["metrics"]["outside_noise_fraction"] == 0.0
+    assert rec["hdr_flip_parameters"]["start_exposure"] <= rec["hdr_flip_parameters"]["stop_exposure"]
+    # bands from the distance layer, over the water mask (20 of 24 rows)
+    dist_rows = [b for b in rec["bands"] if b["quantity"] == "distance_m"]
+    assert sum(b["pixels"] for b in dist_rows) == 20 * W
+    html = (out / "report.html").read_text()
+    assert 'src="data:image/png;base64,' in html and "src=\"error" not in html
+
+
+def test_outside_tolerance_exit_1_and_override(images):
+    r = _run(images / "far.exr", images / "ref.exr", "--out", images / "o1")
+    assert r.exit_code == 1, r.output
+    assert "FAIL: mae = 0.05" in r.stdout and "tolerances.toml [compare.default]" in r.stdout
+    rec = json.loads((images / "o1" / "metrics.json").read_text())
+    assert [v["metric"] for v in rec["violations"]][0] == "mae" and rec["passed"] is False
+    assert rec["metrics"]["outside_noise_fraction"] == 1.0  # 0.05 >> 3 sigma = 3e-3
+    # loosen by option: --tolerance wins over the file (ciede2000 too; psnr is a minimum)
+    r = _run(images / "far.exr", images / "ref.exr", "--out", images / "o2", "--tolerance", "mae=0.06",
+             "--tolerance", "ciede2000_mean=100", "--tolerance", "psnr=25")
+    assert r.exit_code == 0, r.output
+    r = _run(images / "far.exr", images / "ref.exr", "--out", images / "o3", "--tolerance", "mae=0.06",
+             "--tolerance", "ciede2000_mean=100", "--tolerance", "psnr=27")  # 20 log10(1/0.05) = 26.02
+    assert r.exit_code == 1 and "psnr = 26.02" in r.stdout and "must be >= 27" in r.stdout
+
+
+def test_json_output_equals_metrics_json_and_rerun_identical(images):
+    out = images / "j"
+    r = _run(images / "far.exr", images / "ref.exr", "--out", out, "--json")
+    assert r.exit_code == 1
+    first = (out / "metrics.json").read_bytes()
+    assert json.loads(r.stdout) == json.loads(first)
+    r2 = _run(images / "far.exr", images / "ref.exr", "--out", out, "--json")
+    assert r2.exit_code == 1 and (out / "metrics.json").read_bytes() == first
+
+
+def test_size_mismatch_exit_3(images):
+    write_exr(images / "small.exr", {"RGB": np.zeros((H, W - 1, 3), np.float32)})
+    r = _run(images / "small.exr", images / "ref.exr", "--out", images / "o")
+    assert r.exit_code == 3
+    assert "is 39x24 but" in r.stderr and "is 40x24 pixels" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert not (images / "o").exists()  # nothing written after a failure
+
+
+def test_channel_mismatch_exit_3(images):
+    write_exr(images / "rgba.exr", {"RGBA": np.ones((H, W, 4), np.float32)})
+    r = _run(images / "rgba.exr", images / "ref.exr", "--out", images / "o")
+    assert r.exit_code == 3 and "channels R,G,B,A" in r.stderr
+
+
+def test_missing_and_corrupt_exit_4(images):
+    r = _run(images / "nope.exr", images / "ref.exr", "--out", images / "o")
+    assert r.exit_code == 4 and "nope.exr: no such file" in r.stderr
+    (images / "bad.exr").write_bytes(b"\x76\x2f\x31\x01" + b"garbage" * 20)
+    r = _run(images / "bad.exr", images / "ref.exr", "--out", images / "o")
+    assert r.exit_code == 4 and "not a readable EXR" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.output
+
+
+def test_unwritable_out_exit_4(images):
+    (images / "blocker").write_text("a file, not a folder")
+    r = _run(images / "close.exr", images / "ref.exr", "--out", images / "blocker" / "sub")
+    assert r.exit_code == 4 and "cannot write here" in r.stderr
+    assert (images / "blocker").read_text() == "a file, not a folder"
+
+
+def test_usage_errors_exit_2(images):
+    r = CliRunner().invoke(app, ["compare", str(images / "close.exr"), str(images / "ref.exr"), "--bogus"])
+    assert r.exit_code == 2
+    r = _run(images / "close.exr", images / "ref.exr", "--tolerance", "ssim=0.9")
+    assert r.exit_code == 2 and "unknown metric" in r.stderr
+    r = _run(images / "close.exr", images / "ref.exr", "--tolerance", "mae")
+    assert r.exit_code == 2 and "expected metric=number" in r.stderr
+    r = _run(images / "close.exr", images / "ref.exr", "--spp", "4")
+    assert r.exit_code == 2 and "only for a scene" in r.stderr
+    r = _run(images / "close.exr")
+    assert r.exit_code == 2 and "needs two images" in r.stderr
+    r = _run(images / "close.png", images / "ref.exr")
+    assert r.exit_code == 2 and "scene (.toml) or an image (.exr)" in r.stderr
+    (images / "bad.toml").write_text("[compare.default]\nmae = 'small'\n")
+    r = _run(images / "close.exr", images / "ref.exr", "--tolerances", images / "bad.toml")
+    assert r.exit_code == 2 and "bad.toml: 'compare.default.mae': a bound must be a finite number" in r.stderr
+
+
+def test_nonfinite_pixels_reported_and_fail(images):
+    t = read_exr(images / "close.exr").rgb.copy()
+    t[3, 5, 1] = np.nan
+    t[7, 9, :] = np.inf
+    write_exr(images / "nan.exr", {"RGB": t})
+    r = _run(images / "nan.exr", images / "ref.exr", "--out", images / "o")
+    assert r.exit_code == 1
+    assert "nonfinite_pixels = 2 is outside its tolerance" in r.stdout
+    rec = json.loads((images / "o" / "metrics.json").read_text())
+    assert rec["metrics"]["nonfinite_pixels"] == 2
+    assert rec["metrics"]["mae"] == pytest.approx(1e-5, rel=0.1)  # finite pixels still measured
+    assert any("2 of 960 pixels are not finite (1 with NaN, 1 with inf), first at pixel (3, 5)" in d
+               for d in rec["diagnostics"])
+
+
+def test_console_script_streams(images):
+    """The installed entry point: results on stdout, progress on stderr, real exit status."""
+    exe = Path(sys.executable).with_name("ocean-ref")
+    p = subprocess.run([str(exe), "compare", str(images / "far.exr"), str(images / "ref.exr"), "--out",
+                        str(images / "cs")], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    assert p.returncode == 1
+    assert p.stdout.splitlines()[1].split() == ["metric", "value", "tolerance", "status"]
+    assert "ocean-ref compare: metrics of far.exr against ref.exr" in p.stderr
+    assert "metric" not in p.stderr.split("ocean-ref compare:")[0]
+
+
+def test_help_documents_rules_and_exit_codes():
+    r = CliRunner().invoke(app, ["compare", "--help"], terminal_width=200)
+    text = " ".join(r.stdout.split())
+    assert r.exit_code == 0
+    assert "[compare.default]" in text and "value <= bound" in text
+    assert "3 incompatible images" in text and "4 read, write or render error" in text
+
+
+# --- tolerance file ------------------------------------------------------------------------------------
+
+def _tol(tmp_path, text) -> Path:
+    p = tmp_path / "tolerances.toml"
+    p.write_text(text)
+    return p
+
+
+def test_repository_tolerance_file_loads():
+    t = load_tolerances()
+    assert Path(t.path) == DEFAULT_PATH == ROOT / "tolerances.toml"
+    assert t.default["mae"] == 1e-3 and t.default["nonfinite_pixels"] == 0
+    for ov in t.overrides.values():
+        assert ov.reason
+
+
+def test_override_needs_reason(tmp_path):
+    p = _tol(tmp_path, "[compare.default]\nmae = 1e-3\n[compare.ocean.fresnel]\nmae = 0.05\n")
+    with pytest.raises(ToleranceError,
+                       match=r"tolerances.toml: 'compare.ocean.fresnel.reason': every override"):
+        load_tolerances(p)
+    p = _tol(tmp_path, "[compare.default]\n[compare.ocean.fresnel]\nreason = '  '\nmae = 0.05\n")
+    with pytest.raises(ToleranceError, match="non-empty reason"):
+        load_tolerances(p)
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("[golden.realtime]\n", r"'compare.default': missing"),
+    ("[compare.default]\nssim = 0.9\n", r"'compare.default.ssim': unknown metric; allowed: mae"),
+    ("[compare.default]\nmae = true\n", "finite number"),
+    ("[compare.default]\nmae = nan\n", "finite number"),
+    ("[compare.default]\n[compare.ocean]\nfresnel = 3\n", r"'compare.ocean.fresnel': expected a table"),
+    ("[compare.default]\ncompare = [\n", "not valid TOML"),
+])
+def test_tolerance_file_errors(tmp_path, text, match):
+    with pytest.raises(ToleranceError, match=match):
+        load_tolerances(_tol(tmp_path, text))
+
+
+def test_missing_tolerance_file(tmp_path):
+    with pytest.raises(ToleranceError, match="tolerance file not found"):
+        load_tolerances(tmp_path / "none.toml")
+
+
+def test_check_directions_overrides_and_sources(tmp_path):
+    p = _tol(tmp_path, "[compare.default]\nmae = 1e-3\npsnr = 40\n"
+                       "[compare.ocean.fresnel]\nreason = 'the power term is the point'\nmae = 0.05\n")
+    t = load_tolerances(p)
+    m = {"mae": 0.01, "psnr": 45.0, "rmse": 9.0, "ciede2000_mean": None}
+    v = t.check(m)
+    assert [x.metric for x in v] == ["mae"] and "[compare.default]" in str(v[0])
+    assert t.check(m, "ocean", "fresnel") == []  # override applies to that scene and experiment only
+    assert [x.metric for x in t.check(m, "ocean", "fog")] == ["mae"]
+    b = t.bounds("ocean", "fresnel")["mae"]
+    assert b.value == 0.05 and "the power term is the point" in b.source
+    assert [x.metric for x in t.check({"psnr": 39.9})] == ["psnr"]  # higher is better: a minimum
+    assert [x.metric for x in t.check({"mae": float("nan")})] == ["mae"]  # NaN never passes
+    assert t.check({"mae": 0.01}, extra={"mae": 0.02}) == []
+    assert parse_tolerance_options(["mae=0.5", "psnr = 30"]) == {"mae": 0.5, "psnr": 30.0}
+    with pytest.raises(ToleranceError, match="metric=number"):
+        parse_tolerance_options(["mae=inf"])
