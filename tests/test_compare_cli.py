@@ -237,3 +237,14 @@ def test_check_directions_overrides_and_sources(tmp_path):
     assert parse_tolerance_options(["mae=0.5", "psnr = 30"]) == {"mae": 0.5, "psnr": 30.0}
     with pytest.raises(ToleranceError, match="metric=number"):
         parse_tolerance_options(["mae=inf"])
+
+
+def test_scene_mode_argument_errors(images):
+    scene = ROOT / "scenes" / "calm.toml"
+    r = _run(scene, images / "ref.exr")
+    assert r.exit_code == 2 and "a scene takes no second argument" in r.stderr
+    r = _run(scene, "--flip-exposure", "-1,1")
+    assert r.exit_code == 2 and "--flip-exposure: only in image-pair mode" in r.stderr
+    r = _run(scene, "--experiments", "sharpness", "--out", images / "s")
+    assert r.exit_code == 2 and "unknown experiment 'sharpness'" in r.stderr
+    assert not (images / "s").exists()

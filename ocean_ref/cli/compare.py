@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-from ..errors import UsageError
+from ..errors import RenderError, UsageError
 from ..tolerances import load_tolerances, parse_tolerance_options
 from . import EXIT_OK, EXIT_TOLERANCE, app, guarded
 
@@ -110,10 +110,11 @@ def compare_cmd(
         "--tolerance", help="bound for this run, metric=value (repeatable)")] = None,
     tolerances: Annotated[Path | None, typer.Option(
         "--tolerances", help="tolerance file (default: the repository's tolerances.toml)")] = None,
-    exposure: Annotated[float, typer.Option("--exposure", help="PNG preview exposure in stops")] = 0.0,
+    exposure: Annotated[float | None, typer.Option(
+        "--exposure", help="image-pair mode: PNG preview exposure in stops (default 0)")] = None,
     flip_exposure: Annotated[str | None, typer.Option(
-        "--flip-exposure", help="fixed HDR-FLIP exposure range START,STOP in stops (default: FLIP's "
-        "automatic range from the reference; the range used is in metrics.json)")] = None,
+        "--flip-exposure", help="image-pair mode: fixed HDR-FLIP exposure range START,STOP in stops "
+        "(default: FLIP's automatic range from the reference; the range used is in metrics.json)")] = None,
     spp: Annotated[int | None, typer.Option("--spp", help="scene mode: reference samples per pixel")] = None,
     size: Annotated[str | None, typer.Option("--size", help="scene mode: image size WxH")] = None,
     time_: Annotated[float | None, typer.Option("--time", help="scene mode: simulation time (s)")] = None,
@@ -138,7 +139,7 @@ def compare_cmd(
         from ..report.image_pair import compare_exr_files
 
         res = compare_exr_files(first, second, out or _default_out(first, second), tol, extra,
-                                exposure=exposure,
+                                exposure=0.0 if exposure is None else exposure,
                                 flip_exposure=_parse_pair(flip_exposure, "--flip-exposure"), say=say)
         if json_:
             print(json.dumps(res.record, indent=2))
@@ -152,13 +153,20 @@ def compare_cmd(
     if second is not None:
         raise UsageError(f"{second}: a scene takes no second argument (image-pair mode is TEST.exr "
                          "REFERENCE.exr)")
+    pair_only = [o for o, v in (("--exposure", exposure), ("--flip-exposure", flip_exposure))
+                 if v is not None]
+    if pair_only:
+        raise UsageError(f"{', '.join(pair_only)}: only in image-pair mode (TEST.exr REFERENCE.exr)")
     try:
         from ..experiments import run_compare
-    except ImportError as e:
-        raise UsageError("scene mode needs ocean_ref.experiments.run_compare, which is not available "
-                         f"in this installation ({e})") from None
-    code = run_compare(first, out=out, spp=spp, size=size, time=time_, experiments=experiments,
-                       overrides=list(set_ or []), tolerances=tol, tolerance_overrides=extra,
-                       json_output=json_, exposure=exposure,
-                       flip_exposure=_parse_pair(flip_exposure, "--flip-exposure"), progress=not quiet)
-    raise typer.Exit(int(code))
+    except ImportError as e:  # the experiments part is missing or cannot load (e.g. no Mitsuba)
+        raise RenderError(f"scene mode needs ocean_ref.experiments.run_compare, which cannot be imported "
+                          f"here: {e}") from None
+    res = run_compare(first, out_dir=out, spp=spp, size=size, time=time_, experiments=experiments or "all",
+                      overrides=list(set_ or []), json=json_, progress=not quiet, tolerances=tol,
+                      extra_tolerances=extra)
+    print(res.to_json() if json_ else res.table())
+    if not json_:
+        print("FAIL: " + "; ".join(map(str, res.violations)) if res.violations
+              else "PASS: every bounded metric is within its tolerance")
+    raise typer.Exit(EXIT_OK if res.ok else EXIT_TOLERANCE)
