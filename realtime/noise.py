@@ -136,36 +136,31 @@ _HXY = _P[_P[_L][:, None] + _L[None, :]]
 
 
 @lru_cache(maxsize=4)
-def _layer_tables(Z: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per-cell corner tables of the lattice layers Z and Z + 1 (Z in 0..255), see ``_slice_table``.
+def _layer_table(layer: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per-cell corner table of one lattice layer (0..255), see ``_slice_table``.
 
-    Returns ``(T0, T1, S0, S1)``: T* (12, 65536) hold the (x, y) parts of layer Z / Z+1, S* (2, 65536)
-    the gradients' z components that multiply fz (layer Z) and fz - 1 (layer Z+1) in the K rows.
+    Returns ``(T, S)``: T (12, 65536) holds the (x, y) parts, S (4, 65536) the gradients' z
+    components that multiply fz (layer Z) or fz - 1 (layer Z+1) in the K rows (4, 5, 10, 11).
     """
-    out = []
-    for layer in (Z, Z + 1):
-        g = GRADIENTS[_P[_HXY + layer] & 15]  # (257, 257, 3)
-        gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    g = GRADIENTS[_P[_HXY + layer] & 15]  # (257, 257, 3)
+    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
 
-        def corner(dx, dy, gx=gx, gy=gy, gz=gz):
-            # corner (dx, dy) of cell (X, Y) is the lattice point (X+dx, Y+dy); K folds -dx, -dy.
-            sl = (slice(dx, 256 + dx), slice(dy, 256 + dy))
-            return gx[sl], gy[sl], -gx[sl] * dx - gy[sl] * dy, gz[sl]
+    def corner(dx, dy):
+        # corner (dx, dy) of cell (X, Y) is the lattice point (X+dx, Y+dy); K folds -dx, -dy.
+        sl = (slice(dx, 256 + dx), slice(dy, 256 + dy))
+        return gx[sl], gy[sl], -gx[sl] * dx - gy[sl] * dy, gz[sl]
 
-        c00, c01, c10, c11 = corner(0, 0), corner(0, 1), corner(1, 0), corner(1, 1)
-        rows = []
-        for k in range(3):  # Ax, Ay, K of the dx = 0 corners (dy = 0, 1)
-            rows += [c00[k], c01[k]]
-        for k in range(3):  # dx = 1 minus dx = 0
-            rows += [c10[k] - c00[k], c11[k] - c01[k]]
-        T = np.stack([r.reshape(-1) for r in rows]).astype(dtype_str)
-        # z parts of the K rows (4, 5) and of the K differences (10, 11)
-        S = np.stack([c00[3], c01[3], c10[3] - c00[3], c11[3] - c01[3]]).reshape(4, -1).astype(dtype_str)
-        out += [T, S]
-    T0, S0, T1, S1 = out
-    for a in out:
-        a.flags.writeable = False
-    return T0, T1, S0, S1
+    c00, c01, c10, c11 = corner(0, 0), corner(0, 1), corner(1, 0), corner(1, 1)
+    rows = []
+    for k in range(3):  # Ax, Ay, K of the dx = 0 corners (dy = 0, 1)
+        rows += [c00[k], c01[k]]
+    for k in range(3):  # dx = 1 minus dx = 0
+        rows += [c10[k] - c00[k], c11[k] - c01[k]]
+    T = np.stack([r.reshape(-1) for r in rows]).astype(dtype_str)
+    S = np.stack([c00[3], c01[3], c10[3] - c00[3], c11[3] - c01[3]]).reshape(4, -1).astype(dtype_str)
+    T.flags.writeable = False
+    S.flags.writeable = False
+    return T, S
 
 
 @lru_cache(maxsize=4)
@@ -177,12 +172,17 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     with w = fade(fz): linear in (fx, fy), so it is stored as ``d_c = Ax fx + Ay fy + K``.
     Rows: Ax, Ay, K of corners (dx=0, dy=0|1), then their differences to the dx=1 corners
     (``dAx = Ax(1, dy) - Ax(0, dy)`` ...), so the x-lerp needs no subtraction per point.
-    The layer parts are cached per Z; a new fz only re-weights them.
+    The layer parts are cached per layer; a new fz only re-weights them, and an integer z
+    (fz = 0, w = 0) is layer Z itself.
     """
     Zf = np.floor(z)
     fz = z - Zf
+    Z = int(Zf) & 255
+    T0, S0 = _layer_table(Z, dtype_str)
+    if fz == 0.0:
+        return T0  # w = fade(0) = 0 and the z offsets vanish
     w = float(fade(fz))
-    T0, T1, S0, S1 = _layer_tables(int(Zf) & 255, dtype_str)
+    T1, S1 = _layer_table((Z + 1) & 255, dtype_str)  # layer 256 hashes like layer 0 (p repeats)
     table = (1 - w) * T0 + w * T1
     kz = (1 - w) * fz * S0 + w * (fz - 1) * S1  # the gz terms of C
     table[4:6] += kz[0:2]

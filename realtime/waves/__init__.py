@@ -13,10 +13,12 @@ from realtime.errors import SceneError
 from .base import G, Surface, WaveSet, WaveStrategy
 from .flat import FlatWater
 from .gerstner import Gerstner
+from .gerstner_perlin import GerstnerPerlin
+from .perlin import PerlinNoise
 from .sines import SumSinus
 
 STRATEGIES: dict[str, type[WaveStrategy]] = {
-    cls.name: cls for cls in (FlatWater, SumSinus, Gerstner)
+    cls.name: cls for cls in (FlatWater, PerlinNoise, SumSinus, Gerstner, GerstnerPerlin)
 }
 
 
@@ -43,4 +45,4 @@ def make_strategy(name: str, waves, *, dtype=np.float32) -> WaveStrategy:
 
 
 __all__ = ["G", "STRATEGIES", "Surface", "WaveSet", "WaveStrategy", "make_strategy", "FlatWater",
-           "SumSinus", "Gerstner"]
+           "PerlinNoise", "SumSinus", "Gerstner", "GerstnerPerlin"]

@@ -1,0 +1,106 @@
+"""The tileable Perlin normal map of GerstnerPerlin (spec §2.5, thesis §5.2.5).
+
+Steps (thesis, in its symbols):
+
+1. Noise input = the integer texel indices (i, j), i along array axis 0 and j along axis 1,
+   0 <= i, j < S (S = ``normal_map_size``), and the integer time in milliseconds ``t_ms``.
+2. Perlin noise is 0 when all three inputs are integers, so the input vector (i, j, t_ms) is rotated
+   about the time axis by the fixed angle ``ROTATION`` first. Rotating about the time axis keeps
+   the third coordinate an integer (one noise layer per millisecond, as in the thesis) and makes
+   the spatial inputs non-integer. 0.4 rad (~23 deg) rather than a tiny angle: with a tiny angle the
+   fractional parts stay near 0 for the first 1/angle texels and the map has a dim band along its
+   first rows; any angle with an irrational-looking sine works, this one spreads them at once.
+3. Tileable heights (thesis eq. 4, :func:`realtime.noise.tile_blend`) with period w = h = S:
+   ``H[i, j] = [n(i, j)(S-i)(S-j) + n(i-S, j) i (S-j) + n(i-S, j-S) i j + n(i, j-S)(S-i) j] / S^2``
+   with ``n(a, b) = noise(R (a, b, t_ms))``; H lies in about [-1, 1] and H(S, j) = H(0, j),
+   H(i, S) = H(i, 0) exactly (the same noise inputs), so the map repeats seamlessly.
+4. Normal ``(H[i][j] - H[i-1][j], H[i][j] - H[i][j+1], 1)``, normalised, with wrap-around indices
+   (``i-1`` of row 0 is row S-1), packed to [0, 1] RGB as ``(n + 1) / 2``: (S, S, 3) float32.
+
+Scale: one map (S texels) covers ``normal_map_tile`` metres of sea, i.e. the GL side samples it at
+``uv = (x, z) / normal_map_tile`` with repeat. The x/y components are per-texel height differences in
+noise units (heights in [-1, 1]), not metric slopes; the fragment shader scales them by
+``bumpyness``. Since t_ms advances by ~16 per frame at 60 fps, every frame gets an independent
+noise layer — the thesis' shimmering detail.
+
+References
+----------
+Thesis §5.2.5 (OceanApp GerstnerPerlinStrategy); K. Perlin, "Improving Noise" (2002).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from realtime.errors import SceneError
+from realtime.noise import perlin3_slice, tile_blend
+
+ROTATION = 0.4  # radians about the time axis (step 2)
+
+
+def time_ms(t: float) -> int:
+    """The thesis' integer time input: milliseconds (floor)."""
+    return int(math.floor(t * 1000.0))
+
+
+@lru_cache(maxsize=4)
+def _inputs(S: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rotated (x, y) noise inputs of the four tile calls, (4, S*S) float32 each (per map size)."""
+    i, j = np.meshgrid(np.arange(S, dtype=np.float64), np.arange(S, dtype=np.float64), indexing="ij")
+    c, s = math.cos(ROTATION), math.sin(ROTATION)
+    xs, ys = [], []
+    for a, b in ((i, j), (i - S, j), (i - S, j - S), (i, j - S)):  # n00, n10, n11, n01
+        xs.append((a * c - b * s).reshape(-1))
+        ys.append((a * s + b * c).reshape(-1))
+    x, y = np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32)
+    x.flags.writeable = False
+    y.flags.writeable = False
+    return x, y
+
+
+def height_map(S: int, t_ms: int, i=None, j=None) -> np.ndarray:
+    """Tileable heights H (S, S) float32 at integer time ``t_ms`` (step 3).
+
+    With index arrays ``i``, ``j`` (any integers, e.g. S to check the period) it evaluates those
+    texels instead, with the same formula and float32 inputs.
+    """
+    S = int(S)
+    if S < 2:
+        raise SceneError("normal map needs at least 2 texels", key="waves.normal_map_size", value=S,
+                         allowed="integers in [8, 4096]")
+    if i is None:
+        x, y = _inputs(S)
+        n = perlin3_slice(x, y, float(t_ms), dtype=np.float32)
+        ii, jj = np.meshgrid(np.arange(S, dtype=np.float32), np.arange(S, dtype=np.float32),
+                             indexing="ij")
+        shape = (S, S)
+    else:
+        ii, jj = np.broadcast_arrays(np.asarray(i, np.float64), np.asarray(j, np.float64))
+        shape = ii.shape
+        c, s = math.cos(ROTATION), math.sin(ROTATION)
+        pairs = ((ii, jj), (ii - S, jj), (ii - S, jj - S), (ii, jj - S))
+        x = np.stack([(a * c - b * s).reshape(-1) for a, b in pairs]).astype(np.float32)
+        y = np.stack([(a * s + b * c).reshape(-1) for a, b in pairs]).astype(np.float32)
+        n = perlin3_slice(x, y, float(t_ms), dtype=np.float32)
+        ii, jj = ii.astype(np.float32), jj.astype(np.float32)
+    n00, n10, n11, n01 = (n[k].reshape(shape) for k in range(4))
+    return tile_blend(n00, n10, n11, n01, ii, jj, np.float32(S), np.float32(S))
+
+
+def normals_from_heights(H: np.ndarray) -> np.ndarray:
+    """Step 4: unit normals (S, S, 3) from the height map with wrap-around differences."""
+    nx = H - np.roll(H, 1, axis=0)  # H[i][j] - H[i-1][j]
+    ny = H - np.roll(H, -1, axis=1)  # H[i][j] - H[i][j+1]
+    inv = 1 / np.sqrt(nx * nx + ny * ny + 1)
+    return np.stack([nx * inv, ny * inv, inv], -1)
+
+
+def normal_map(S: int, t: float) -> np.ndarray:
+    """The packed normal map (S, S, 3) float32 in [0, 1] at time ``t`` seconds (steps 1-4)."""
+    N = normals_from_heights(height_map(S, time_ms(t)))
+    N += 1
+    N *= 0.5
+    return N.astype(np.float32, copy=False)
