@@ -248,3 +248,37 @@ def test_scene_mode_argument_errors(images):
     r = _run(scene, "--experiments", "sharpness", "--out", images / "s")
     assert r.exit_code == 2 and "unknown experiment 'sharpness'" in r.stderr
     assert not (images / "s").exists()
+
+
+def test_eye_recovered_from_position_and_distance_layers():
+    from ocean_ref.report.image_pair import eye_from_layers
+
+    eye = np.array([3.0, 12.0, -40.0])
+    p = np.stack(np.meshgrid(np.linspace(-50, 50, 9), [0.0], np.linspace(10, 200, 7)), -1).reshape(-1, 3)
+    p[:, 1] = RNG.uniform(-1.0, 1.0, len(p))  # waves
+    d = np.linalg.norm(p - eye, axis=-1)
+    np.testing.assert_allclose(eye_from_layers(p, d), eye, atol=1e-6)
+    assert eye_from_layers(p, d * 1.2) is None  # distances from no single eye
+    assert eye_from_layers(p[:3], d[:3]) is None
+    p[:, 1] = 2.5  # flat water at y = 2.5: the eye is the one above it
+    np.testing.assert_allclose(eye_from_layers(p, np.linalg.norm(p - eye, axis=-1)), eye, atol=1e-6)
+
+
+def test_incidence_bands_from_capture_layers(tmp_path):
+    eye = np.array([0.0, 10.0, 0.0])
+    x, z = np.meshgrid(np.linspace(-30, 30, 16), np.linspace(5, 80, 12))
+    P = np.stack([x, np.zeros_like(x), z], -1).astype(np.float32)
+    N = np.broadcast_to(np.array([0.0, 1.0, 0.0], np.float32), P.shape).copy()
+    dist = np.linalg.norm(P - eye, axis=-1).astype(np.float32)
+    ref = np.full(P.shape, 0.3, np.float32)
+    write_exr(tmp_path / "ref.exr", {"RGB": ref, "P": P, "N": N, "distance": dist})
+    write_exr(tmp_path / "t.exr", {"RGB": ref + np.float32(0.01)})
+    r = _run(tmp_path / "t.exr", tmp_path / "ref.exr", "--out", tmp_path / "o", "--tolerance", "mae=0.02",
+             "--tolerance", "ciede2000_mean=5")
+    assert r.exit_code == 0, r.output
+    rec = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    ang = np.degrees(np.arccos(10.0 / dist))  # flat water: cos theta = eye height / distance
+    for row in (b for b in rec["bands"] if b["quantity"] == "incidence_deg"):
+        hi_ok = ang <= row["hi"] if row["hi"] == 90.0 else ang < row["hi"]
+        assert row["pixels"] == int(((ang >= row["lo"]) & hi_ok).sum())
+    assert sum(b["pixels"] for b in rec["bands"] if b["quantity"] == "incidence_deg") == P.size // 3

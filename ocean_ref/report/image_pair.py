@@ -97,11 +97,59 @@ def _variance(b: ExrImage, shape) -> np.ndarray | None:
     return None
 
 
+def _eye_from_metadata(im: ExrImage):
+    md = im.metadata if isinstance(im.metadata, dict) else {}
+    for holder in (md, md.get("camera"), (md.get("scene") or {}).get("camera")
+                   if isinstance(md.get("scene"), dict) else None):
+        if isinstance(holder, dict) and "eye" in holder:
+            eye = np.asarray(holder["eye"], np.float64)
+            if eye.shape == (3,) and np.isfinite(eye).all():
+                return eye
+    return None
+
+
+def eye_from_layers(P: np.ndarray, distance: np.ndarray, mask: np.ndarray | None = None):
+    """The eye e that the ``P`` and ``distance`` layers imply: |P_i - e| = d_i, by linear least squares.
+
+    Expanding gives 2 P_i . e - |e|^2 = |P_i|^2 - d_i^2, linear in (e, |e|^2); for flat water (all P_i
+    at one height) e_y follows from |e|^2 with the eye above the water. Returns None when fewer
+    than 4 usable pixels or the fit leaves a residual above 1e-3 of the distances (not one eye).
+    """
+    p = np.asarray(P, np.float64).reshape(-1, 3)
+    d = np.asarray(distance, np.float64).reshape(-1)
+    ok = np.isfinite(p).all(-1) & np.isfinite(d) & (d > 0)
+    if mask is not None:
+        ok &= np.asarray(mask).reshape(-1)
+    if ok.sum() < 4:
+        return None
+    p, d = p[ok], d[ok]
+    y0 = float(p[:, 1].mean())  # fit about the mean water height (flat water then has y = 0)
+    p = p - np.array([0.0, y0, 0.0])
+    rhs = (p * p).sum(-1) - d * d
+    A = np.concatenate([2.0 * p, -np.ones((len(p), 1))], axis=1)
+    sol, _, rank, _ = np.linalg.lstsq(A, rhs, rcond=None)
+    eye = sol[:3]
+    if rank < 4:  # (nearly) flat water: e_y enters only through |e|^2; y is up, so the eye is above
+        sol, *_ = np.linalg.lstsq(A[:, [0, 2, 3]], rhs, rcond=None)
+        ey = np.sqrt(max(sol[2] - sol[0] ** 2 - sol[1] ** 2, 0.0))
+        eye = np.array([sol[0], ey, sol[1]])
+    eye = eye + np.array([0.0, y0, 0.0])
+    resid = np.abs(np.linalg.norm(p + np.array([0.0, y0, 0.0]) - eye, axis=-1) - d)
+    return eye if float(resid.max()) <= 1e-3 * float(d.max()) else None
+
+
 def _eye(*imgs: ExrImage):
     for im in imgs:
-        cam = (im.metadata.get("scene") or {}).get("camera") or {}
-        if "eye" in cam:
-            return np.asarray(cam["eye"], np.float64)
+        eye = _eye_from_metadata(im)
+        if eye is not None:
+            return eye
+    for im in imgs:
+        L = im.layers
+        if "P" in L and "distance" in L:
+            water = (np.asarray(L["mask"]) > 0.5) if "mask" in L else None
+            eye = eye_from_layers(L["P"], L["distance"], water)
+            if eye is not None:
+                return eye
     return None
 
 
