@@ -330,3 +330,75 @@ def test_gerstner_perlin_follows_the_life_cycle_and_limit():
         g.advance(f * DT, DT)
     np.testing.assert_array_equal(gp.wave_set().amplitude, g.wave_set().amplitude)
     assert gp.limited and "gerstner_perlin: steepness limit" in gp.notes[0]
+
+
+def test_normal_map_tiles_and_is_unit_length():
+    from realtime.waves.normal_map import height_map, normals_from_heights, time_ms
+
+    S = 64
+    w = waves(normal_map_size=S)
+    s = started("gerstner_perlin", w)
+    m = s.normal_map(3.2)
+    assert m.shape == (S, S, 3) and m.dtype == np.float32
+    assert m.min() >= 0 and m.max() <= 1
+    n = 2.0 * m.astype(np.float64) - 1.0
+    np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0, atol=1e-6)
+    assert n[..., 2].min() > 0
+    t_ms = time_ms(3.2)
+    H = height_map(S, t_ms)
+    # the heights repeat with period S: H(S, j) == H(0, j) and H(i, S) == H(i, 0), exactly
+    j = np.arange(S)
+    np.testing.assert_array_equal(height_map(S, t_ms, np.full(S, S), j), H[0])
+    np.testing.assert_array_equal(height_map(S, t_ms, j, np.full(S, S)), H[:, 0])
+    # the full map equals the pointwise evaluation
+    ii, jj = np.meshgrid(j, j, indexing="ij")
+    np.testing.assert_allclose(height_map(S, t_ms, ii, jj), H, atol=1e-6)
+    # seam: row 0's wrapped normal is the normal the continued map has at row S
+    HS = height_map(S, t_ms, np.full(S, S), j)  # = H(S, j), computed independently of row 0
+    nx = HS - H[S - 1]
+    ny = HS - np.roll(HS, -1)
+    N_seam = np.stack([nx, ny, np.ones(S)], -1)
+    N_seam /= np.linalg.norm(N_seam, axis=-1, keepdims=True)
+    np.testing.assert_allclose(n[0], N_seam, atol=2e-6)
+    np.testing.assert_allclose(normals_from_heights(H), n, atol=2e-6)
+    # heights span about [-1, 1] and the rotation leaves no dim band along the first rows
+    assert 0.15 < H.std() and np.abs(H).max() <= 1.3
+    assert H[:8].std() > 0.5 * H.std() and H[:, :8].std() > 0.5 * H.std()
+
+
+def test_normal_map_time_is_integer_milliseconds():
+    s = started("gerstner_perlin", waves(normal_map_size=32))
+    np.testing.assert_array_equal(s.normal_map(1.0001), s.normal_map(1.0004))
+    assert np.abs(s.normal_map(1.0001) - s.normal_map(1.0021)).max() > 0.1
+    for name in ("flat", "perlin", "sines", "gerstner"):
+        assert started(name, waves()).normal_map(1.0) is None
+
+
+# --------------------------------------------------------------------------- PerlinNoise
+def test_perlin_heights_are_scaled_fbm_with_analytic_normals():
+    from realtime.noise import fbm, perlin3
+
+    w = waves(amplitude=1.5, noise_scale=0.07, noise_speed=0.3, octaves=4, persistence=0.75)
+    s = started("perlin", w)
+    x0, z0 = grid(40, 80.0)
+    t = 13.7
+    S = s.surface(x0, z0, t)
+    sc, tau = w.noise_scale, t * w.noise_speed
+    want = w.amplitude * fbm(x0 * sc, z0 * sc, tau, 4, 0.75)
+    np.testing.assert_allclose(S.positions[:, 1], want, atol=1e-12)
+    explicit = sum(1.5 * 0.75 ** i * perlin3(x0 * sc * 2 ** i, z0 * sc * 2 ** i, tau) for i in range(4))
+    np.testing.assert_allclose(S.positions[:, 1], explicit, atol=1e-12)
+    # analytic gradient normals == central differences of the height field
+    h = 1e-6
+    Hx = (s.surface(x0 + h, z0, t).positions[:, 1] - s.surface(x0 - h, z0, t).positions[:, 1]) / (2 * h)
+    Hz = (s.surface(x0, z0 + h, t).positions[:, 1] - s.surface(x0, z0 - h, t).positions[:, 1]) / (2 * h)
+    N = np.stack([-Hx, np.ones_like(Hx), -Hz], -1)
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    np.testing.assert_allclose(S.normals, N, atol=1e-7)
+    assert np.abs(Hx).max() > 0.1
+    # max_amp bounds |H| (proven bound) and float32 agrees with float64
+    assert np.abs(S.positions[:, 1]).max() <= s.max_amp
+    np.testing.assert_allclose(s.max_amp, 1.5 * np.sqrt(1.5) * sum(0.75 ** i for i in range(4)))
+    f32 = started("perlin", w, dtype=np.float32).surface(x0, z0, t)
+    np.testing.assert_allclose(f32.positions, S.positions, atol=1e-4)
+    np.testing.assert_allclose(f32.normals, S.normals, atol=1e-4)
