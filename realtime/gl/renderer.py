@@ -19,8 +19,8 @@ that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx
 
     ctx = realtime.gl.wrap_context()      # after glfw.make_context_current(window)
     r = Renderer(ctx)
-    r.prepare(frame); r.draw(frame)       # into r.target(frame.size) (RGBA32F, 4 attachments)
-    colour_tex = r.target(frame.size).colour_attachments[0]   # linear HDR RGB, alpha = water mask
+    r.prepare(frame); r.draw(frame, layers=False)   # into r.target(frame.size, layers=False) (RGBA32F)
+    colour_tex = r.target(frame.size, layers=False).color_attachments[0]  # linear HDR RGB, alpha = mask
     r.draw(frame, framebuffer=ctx.screen) # or straight into the window (only attachment 0 is kept)
 
 ``draw`` sets the viewport to the frame's camera size; the caller owns the framebuffer it passes.
@@ -183,17 +183,20 @@ class Renderer:
                                                 varyings=varyings, search=self.shader_dir)
         return self._programs[key]
 
-    def target(self, size: tuple[int, int]):
-        """The cached float framebuffer of ``size`` (W, H): four RGBA32F attachments and a depth buffer."""
+    def target(self, size: tuple[int, int], layers: bool = True):
+        """The cached float framebuffer of ``size`` (W, H) with a depth buffer: four RGBA32F attachments
+        (``layers=True``, see ``LAYOUT``) or only attachment 0, RGB + mask (cheaper: the shaders' other
+        outputs have no draw buffer and are dropped)."""
         size = (int(size[0]), int(size[1]))
-        fbo = self._targets.get(size)
+        key = (size, bool(layers))
+        fbo = self._targets.get(key)
         if fbo is None:
-            texs = [self.ctx.texture(size, 4, dtype="f4") for _ in range(N_ATTACHMENTS)]
+            texs = [self.ctx.texture(size, 4, dtype="f4") for _ in range(N_ATTACHMENTS if layers else 1)]
             for t in texs:
                 t.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
             fbo = self.ctx.framebuffer(color_attachments=texs,
                                        depth_attachment=self.ctx.depth_renderbuffer(size))
-            self._targets[size] = fbo
+            self._targets[key] = fbo
         return fbo
 
     # ------------------------------------------------------------------------------------------------
@@ -375,39 +378,48 @@ class Renderer:
             self._tex["normal"][1].use(2)
 
     # ------------------------------------------------------------------------------------------------
-    def draw(self, frame, framebuffer=None) -> None:
+    def draw(self, frame, framebuffer=None, layers: bool = True) -> None:
         """Draw the prepared frame (call :meth:`prepare` first) into ``framebuffer`` (default: the cached
-        float target of the camera's size): the skybox, then the water with the depth test."""
+        float target of the camera's size, with or without the extra ``layers``).
+
+        The water goes first with the depth test; the skybox follows at depth 1 (its vertex shader puts
+        it on the far plane) with depth func <=, so it is shaded only where no water was drawn.
+        """
         mgl = self._mgl
         cam = frame.camera
-        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height))
+        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
         fbo.use()
         self.ctx.viewport = (0, 0, cam.width, cam.height)
         self.ctx.disable(mgl.BLEND | mgl.CULL_FACE)
+        fbo.depth_mask = True
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         self._bind_textures()
-        # skybox: six faces of one shared quad, no depth writes (the water always lies in front)
+        self.ctx.enable(mgl.DEPTH_TEST)
+        self.ctx.depth_func = "<"
+        if self._index_count:
+            prog = self.program("water_gp" if self._mode == "gp" else "water")
+            self._uniforms(prog, frame)
+            self._vaos[self._mode].render(mgl.TRIANGLES)
+        # skybox: six faces of one shared quad, each placed by its own rotation; no depth writes
         sky = self.program("sky")
-        self.ctx.disable(mgl.DEPTH_TEST)
         _write_mat(sky, "mvp", cam.view_projection)
         _set(sky, "eyePositionW", tuple(map(float, cam.eye)))
         _set(sky, "skyHalfSize", SKY_FRACTION * float(cam.far))
         self._env_uniforms(sky, frame)
+        self.ctx.depth_func = "<="
+        fbo.depth_mask = False
         for R in FACE_ROTATIONS.values():
             _write_mat(sky, "faceModel", R)
             self._sky_vao.render(mgl.TRIANGLES)
-        if self._index_count:
-            self.ctx.enable(mgl.DEPTH_TEST)
-            prog = self.program("water_gp" if self._mode == "gp" else "water")
-            self._uniforms(prog, frame)
-            self._vaos[self._mode].render(mgl.TRIANGLES)
-            self.ctx.disable(mgl.DEPTH_TEST)
+        fbo.depth_mask = True
+        self.ctx.depth_func = "<"
+        self.ctx.disable(mgl.DEPTH_TEST)
 
-    def draw_trivial(self, frame, framebuffer=None) -> None:
+    def draw_trivial(self, frame, framebuffer=None, layers: bool = False) -> None:
         """The benchmark's baseline: the same (prepared) mesh with a trivial shader, no sky, no textures."""
         mgl = self._mgl
         cam = frame.camera
-        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height))
+        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
         fbo.use()
         self.ctx.viewport = (0, 0, cam.width, cam.height)
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -432,10 +444,11 @@ class Renderer:
     def read(self, size: tuple[int, int], layers: bool = True, framebuffer=None) -> RenderResult:
         """Read the float target back; the one place where GL's bottom-up rows are flipped (row 0 = top).
 
-        ``layers=False`` reads attachment 0 only (RGB + mask), for speed.
+        ``layers=False`` reads attachment 0 only (RGB + mask) of the colour-only target (draw with
+        ``layers=False`` too).
         """
         W, H = int(size[0]), int(size[1])
-        fbo = framebuffer if framebuffer is not None else self.target((W, H))
+        fbo = framebuffer if framebuffer is not None else self.target((W, H), layers)
         atts = range(N_ATTACHMENTS) if layers else range(1)
         raw = {}
         for a in atts:
@@ -454,7 +467,7 @@ class Renderer:
     def render(self, frame, layers: bool = True) -> RenderResult:
         """Prepare, draw and read back one frame at its camera's size."""
         self.prepare(frame)
-        self.draw(frame)
+        self.draw(frame, layers=layers)
         return self.read(frame.size, layers=layers)
 
     def release(self) -> None:
@@ -468,6 +481,7 @@ class Renderer:
         for f in self._targets.values():
             for t in f.color_attachments:
                 t.release()
+            f.depth_attachment.release()
             f.release()
         for p in self._programs.values():
             p.release()

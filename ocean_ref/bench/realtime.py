@@ -1,0 +1,106 @@
+"""Benchmark of the real-time renderer on this machine (llvmpipe here, the GPU driver elsewhere).
+
+For each wave strategy at 640x360 and 1280x720 (mesh 256², the default scene's view) one frame is
+split into four phases, separated by ``ctx.finish()`` so each is timed on its own:
+
+* ``cpu``: ``Ocean.step(t)`` -- life cycle, projected mesh, surface (the numpy twin for GerstnerPerlin),
+  normal map, Frame;
+* ``upload``: ``Renderer.prepare`` -- vertex buffers, normal map, (cached) textures;
+* ``draw``: ``Renderer.draw`` -- skybox and water shaders;
+* ``readback``: ``Renderer.read(layers=False)`` -- the RGB + mask attachment as numpy.
+
+The baseline, measured in the same run on the same prepared mesh, is a bare draw with a trivial shader
+(``trivial_vs/fs.glsl``: transform only, constant colour, no sky): ``draw / bare`` is the cost of the
+OceanApp shading relative to just rasterising the mesh. Medians over the timed frames.
+
+Run: ``ocean-ref bench realtime`` (``--quick`` for fewer frames and one size).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+PHASES = ("cpu", "upload", "draw", "readback")
+SIZES = ((640, 360), (1280, 720))
+MESH = 256
+SCENE = "gerstner_perlin.toml"
+
+
+def _scene(strategy: str):
+    from pathlib import Path
+
+    from realtime.scene import load_scene
+
+    root = Path(__file__).resolve().parents[2]
+    return load_scene(root / "scenes" / SCENE, [f'waves.strategy="{strategy}"', f"mesh.resolution={MESH}"])
+
+
+def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup: int = 2) -> dict:
+    """Median seconds per phase (and the bare baseline) over ``frames`` frames after ``warmup``."""
+    from realtime.ocean import Ocean
+
+    ctx = renderer.ctx
+    sc = _scene(strategy)
+    ocean = Ocean(sc, size=size)
+    dt = float(sc.time.dt)
+    t = 0.0
+    rec: dict[str, list[float]] = {p: [] for p in PHASES + ("bare",)}
+    for i in range(warmup + frames):
+        t += dt
+        t0 = time.perf_counter()
+        frame = ocean.step(t)
+        t1 = time.perf_counter()
+        renderer.prepare(frame)
+        ctx.finish()
+        t2 = time.perf_counter()
+        renderer.draw(frame)
+        ctx.finish()
+        t3 = time.perf_counter()
+        renderer.read(size, layers=False)
+        t4 = time.perf_counter()
+        renderer.draw_trivial(frame)
+        ctx.finish()
+        t5 = time.perf_counter()
+        if i >= warmup:
+            for p, v in zip(PHASES + ("bare",), (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
+                rec[p].append(v)
+    med = {p: statistics.median(v) for p, v in rec.items()}
+    total = sum(med[p] for p in PHASES)
+    return {
+        "strategy": strategy, "size": f"{size[0]}x{size[1]}", "mesh": MESH, "frames": frames,
+        **{f"{p}_ms": 1e3 * med[p] for p in PHASES + ("bare",)},
+        "frame_ms": 1e3 * total, "fps": 1.0 / total, "cpu_share": med["cpu"] / total,
+        "draw_over_bare": med["draw"] / med["bare"] if med["bare"] > 0 else float("nan"),
+        "visible": bool(frame.visible),
+    }
+
+
+def main(quick: bool = False) -> dict:
+    """Run the benchmark, print a table, return ``{"renderer": ..., "rows": [...]}``."""
+    from realtime.capture import shared_renderer
+    from realtime.gl.context import renderer_string
+    from realtime.waves import STRATEGIES
+
+    r = shared_renderer()
+    frames = 4 if quick else 15
+    sizes = SIZES[:1] if quick else SIZES
+    rows = [measure(r, s, size, frames) for size in sizes for s in STRATEGIES]
+    gl = renderer_string(r.ctx)
+    print(f"real-time renderer, {gl}; mesh {MESH}^2, median of {frames} frames; "
+          "bare = same mesh, trivial shader")
+    head = (f"{'strategy':<16} {'size':>9} {'cpu':>7} {'upload':>7} {'draw':>7} {'read':>7} {'frame':>7} "
+            f"{'fps':>6} {'cpu%':>5} {'bare':>7} {'draw/bare':>9}")
+    print(head)
+    print("-" * len(head))
+    for w in rows:
+        print(f"{w['strategy']:<16} {w['size']:>9} {w['cpu_ms']:7.2f} {w['upload_ms']:7.2f} "
+              f"{w['draw_ms']:7.2f} {w['readback_ms']:7.2f} {w['frame_ms']:7.2f} {w['fps']:6.1f} "
+              f"{100 * w['cpu_share']:5.1f} {w['bare_ms']:7.2f} {w['draw_over_bare']:9.2f}")
+    print("(ms per phase; cpu = Ocean.step, read = RGB+mask readback; target: gerstner_perlin at 1280x720 "
+          ">= 15 fps with cpu <= 25 % of the frame)")
+    return {"renderer": gl, "mesh": MESH, "frames": frames, "rows": rows}
+
+
+if __name__ == "__main__":
+    main()
