@@ -85,7 +85,7 @@ def test_markdown_headline_first_and_images_by_name():
     assert lines[head] == "| experiment | isolates | MAE | CIEDE2000 mean | HDR-FLIP | verdict |"
     assert lines[head + 2] == "| control | nothing (all exact) | 2e-05 | 0.01 | 0.001 | trustworthy |"
     assert head < lines.index("## control") < lines.index("## fresnel")
-    assert "![the <control> image](control.png)" in md and "**FAIL**: power term" in md
+    assert "![control](control.png)\n\n*the <control> image*" in md and "**FAIL**: power term" in md
     assert "| psnr | inf |" in md
 
 

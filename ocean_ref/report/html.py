@@ -20,7 +20,7 @@ caption{caption-side:top;text-align:left;font-style:italic;color:#56606b;padding
 .pass{background:#e3f4e6;color:#185c27} .fail{background:#fbe4e4;color:#8a1c1c}
 .info{background:#eef1f5;color:#2d3a48}
 figure{margin:.8em 0;display:inline-block;vertical-align:top;max-width:100%}
-figure img{max-width:100%;border:1px solid #d8dde3}
+figure img{max-width:100%;min-width:320px;border:1px solid #d8dde3;image-rendering:pixelated}
 figcaption{font-size:.9em;color:#56606b;max-width:640px}
 .summary{font-size:1.05em;color:#2d3a48} .notes li{margin:.2em 0}
 """

@@ -39,7 +39,7 @@ from ..metrics import (
 )
 from ..metrics.inputs import describe_nonfinite
 from ..tolerances import Tolerances, Violation
-from . import Image, Report, Section, Table, write_report
+from . import HeadlineRow, Image, Report, Section, Table, write_report
 from .figures import error_map_png, preview_png
 
 VARIANCE_LAYERS = ("variance", "reference_variance")
@@ -249,8 +249,6 @@ def compare_exr_files(test_path: str | Path, ref_path: str | Path, out_dir: str 
 
 
 def _report(tp, rp, t, r, pair, metrics, bounds, violations, bands, notes, exposure, record) -> Report:
-    verdict = ("within tolerance" if not violations
-               else "outside tolerance: " + "; ".join(str(v) for v in violations))
     images = [Image("test.png", preview_png(t, exposure), f"test: {tp.name} (sRGB preview, exposure "
                     f"{exposure:+g} stops)"),
               Image("reference.png", preview_png(r, exposure), f"reference: {rp.name}")]
@@ -268,22 +266,27 @@ def _report(tp, rp, t, r, pair, metrics, bounds, violations, bands, notes, expos
             images.append(Image(f"error_{name}.png", png, f"{label}; colour scale {lo:.3g} .. {hi:.3g}"
                                 + (" (99th percentile)" if name in ("absolute", "relative", "ciede2000")
                                    else "")))
+    short = ("every bounded metric within tolerance" if not violations else
+             f"{len(violations)} metric(s) outside tolerance: " + ", ".join(v.metric for v in violations))
+    pictures = Section("Where the images differ", verdict=short, ok=not violations,
+                       isolates="the whole image difference (test minus reference)", images=images)
     tables = [Table.from_metrics(metrics, "Metrics over all finite pixels", bounds)]
     if bands:
         cols = ["quantity", "lo", "hi", "pixels", "fraction", *BAND_METRICS]
         tables.append(Table.from_dicts(bands, cols, "Per band of distance (m) and incidence angle (deg)"))
-    defs = Table([ "metric", "better", "definition"],
-                 [[n, METRIC_INFO[n].better, METRIC_INFO[n].description] for n in metrics],
-                 "What each metric computes")
-    sec = Section(f"{tp.name} vs {rp.name}", verdict=verdict, ok=not violations,
-                  isolates="the whole image difference", tables=[*tables, defs], images=images,
-                  notes=list(notes))
+    details = Section("Metrics", verdict=None if not violations else "; ".join(str(v) for v in violations),
+                      ok=False if violations else None, tables=tables, notes=list(notes))
+    defs = Section("What each metric computes", tables=[
+        Table(["metric", "better", "definition"],
+              [[n, METRIC_INFO[n].better, METRIC_INFO[n].description] for n in metrics])])
     flip = record["hdr_flip_parameters"] or {}
     flip_text = (f"{flip['start_exposure']:.3f} .. {flip['stop_exposure']:.3f} stops, "
                  f"{flip['num_exposures']} steps, ppd {flip['ppd']:g}") if flip else "–"
     meta = {"test": str(tp), "reference": str(rp), "size": "x".join(map(str, record["size"])),
             "reference variance": "yes" if record["reference_variance"] else "no",
             "HDR-FLIP exposure range": flip_text}
+    head = HeadlineRow("image pair", "the whole image", metrics.get("mae"), metrics.get("ciede2000_mean"),
+                       metrics.get("hdr_flip"), "PASS" if not violations else "FAIL", not violations)
     return Report(f"ocean-ref compare: {tp.name} vs {rp.name}",
-                  summary=("PASS" if not violations else "FAIL") + f": {verdict}.",
-                  sections=[sec], meta=meta)
+                  summary=("PASS" if not violations else "FAIL") + f": {short}.", headline=[head],
+                  sections=[pictures, details, defs], meta=meta)

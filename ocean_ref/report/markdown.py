@@ -33,7 +33,7 @@ def section_md(s: Section) -> list[str]:
     for t in s.tables:
         out += table_md(t)
     for im in s.images:
-        out += [f"![{im.caption or im.name}]({im.name})", ""]
+        out += [f"![{im.name.removesuffix('.png')}]({im.name})", ""]
         if im.caption:
             out += [f"*{im.caption}*", ""]
     out += [f"- {n}" for n in s.notes]
