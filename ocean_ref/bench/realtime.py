@@ -6,12 +6,14 @@ split into four phases, separated by ``ctx.finish()`` so each is timed on its ow
 * ``cpu``: ``Ocean.step(t)`` -- life cycle, projected mesh, surface (the numpy twin for GerstnerPerlin),
   normal map, Frame;
 * ``upload``: ``Renderer.prepare`` -- vertex buffers, normal map, (cached) textures;
-* ``draw``: ``Renderer.draw`` -- skybox and water shaders;
+* ``draw``: ``Renderer.draw(layers=False)`` -- water and skybox shaders into the RGB + mask target (the
+  viewer's path; captures also write the P/N/factor layers);
 * ``readback``: ``Renderer.read(layers=False)`` -- the RGB + mask attachment as numpy.
 
 The baseline, measured in the same run on the same prepared mesh, is a bare draw with a trivial shader
 (``trivial_vs/fs.glsl``: transform only, constant colour, no sky): ``draw / bare`` is the cost of the
-OceanApp shading relative to just rasterising the mesh. Medians over the timed frames.
+OceanApp shading relative to just rasterising the mesh. Medians over the timed frames; ``fps_best``
+sums the fastest time of each phase (the machine is shared: the median carries other people's load).
 
 Run: ``ocean-ref bench realtime`` (``--quick`` for fewer frames and one size).
 """
@@ -54,7 +56,7 @@ def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup:
         renderer.prepare(frame)
         ctx.finish()
         t2 = time.perf_counter()
-        renderer.draw(frame)
+        renderer.draw(frame, layers=False)
         ctx.finish()
         t3 = time.perf_counter()
         renderer.read(size, layers=False)
@@ -67,10 +69,11 @@ def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup:
                 rec[p].append(v)
     med = {p: statistics.median(v) for p, v in rec.items()}
     total = sum(med[p] for p in PHASES)
+    best = sum(min(rec[p]) for p in PHASES)
     return {
         "strategy": strategy, "size": f"{size[0]}x{size[1]}", "mesh": MESH, "frames": frames,
         **{f"{p}_ms": 1e3 * med[p] for p in PHASES + ("bare",)},
-        "frame_ms": 1e3 * total, "fps": 1.0 / total, "cpu_share": med["cpu"] / total,
+        "frame_ms": 1e3 * total, "fps": 1.0 / total, "fps_best": 1.0 / best, "cpu_share": med["cpu"] / total,
         "draw_over_bare": med["draw"] / med["bare"] if med["bare"] > 0 else float("nan"),
         "visible": bool(frame.visible),
     }
@@ -90,13 +93,14 @@ def main(quick: bool = False) -> dict:
     print(f"real-time renderer, {gl}; mesh {MESH}^2, median of {frames} frames; "
           "bare = same mesh, trivial shader")
     head = (f"{'strategy':<16} {'size':>9} {'cpu':>7} {'upload':>7} {'draw':>7} {'read':>7} {'frame':>7} "
-            f"{'fps':>6} {'cpu%':>5} {'bare':>7} {'draw/bare':>9}")
+            f"{'fps':>6} {'best':>6} {'cpu%':>5} {'bare':>7} {'draw/bare':>9}")
     print(head)
     print("-" * len(head))
     for w in rows:
         print(f"{w['strategy']:<16} {w['size']:>9} {w['cpu_ms']:7.2f} {w['upload_ms']:7.2f} "
               f"{w['draw_ms']:7.2f} {w['readback_ms']:7.2f} {w['frame_ms']:7.2f} {w['fps']:6.1f} "
-              f"{100 * w['cpu_share']:5.1f} {w['bare_ms']:7.2f} {w['draw_over_bare']:9.2f}")
+              f"{w['fps_best']:6.1f} {100 * w['cpu_share']:5.1f} {w['bare_ms']:7.2f} "
+              f"{w['draw_over_bare']:9.2f}")
     print("(ms per phase; cpu = Ocean.step, read = RGB+mask readback; target: gerstner_perlin at 1280x720 "
           ">= 15 fps with cpu <= 25 % of the frame)")
     return {"renderer": gl, "mesh": MESH, "frames": frames, "rows": rows}
