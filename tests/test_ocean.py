@@ -286,9 +286,21 @@ class NaNTest(FlatTest):
         return Surface(p, s.normals, s.tangents, s.binormals, s.jacobian)
 
 
+class ZeroNormalTest(FlatTest):
+    name = "zero_normal_test"
+
+    def surface(self, x0, z0, t):
+        s = super().surface(x0, z0, t)
+        n = s.normals.copy()
+        n[5] = 0.0
+        return Surface(s.positions, n, s.tangents, s.binormals, s.jacobian)
+
+
 def test_non_finite_surface_is_an_error_not_a_frame():
     with pytest.raises(OceanError, match="nan_test.*non-finite positions"):
         frame_of(NaNTest())
+    with pytest.raises(OceanError, match="zero_normal_test.*1 zero-length normals"):
+        frame_of(ZeroNormalTest())
 
 
 def test_frame_save_round_trip(tmp_path):
@@ -370,3 +382,54 @@ def test_worley_distances_match_brute_force_on_the_torus():
 
     for cells in (FOAM_CELLS, FOAM_BUBBLE_CELLS):
         assert worley_f1_f2(FOAM_SIZE, cells, np.random.default_rng(1))[1].max() < 2.0
+
+
+# --- the registry's strategies through the pipeline -----------------------------------------------------
+def registered():
+    from realtime.waves import STRATEGIES
+
+    return sorted(STRATEGIES)
+
+
+@pytest.mark.parametrize("name", ["flat", "sines", "gerstner", "perlin", "gerstner_perlin"])
+def test_registry_strategies_give_consistent_frames(name):
+    if name not in registered():
+        pytest.fail(f"strategy '{name}' is not registered in realtime.waves.STRATEGIES")
+    sc = load_scene(ROOT / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=40", "time.dt=0.05"])
+    f = build_frame(sc, 1.5, name, size=(96, 54))
+    g = build_frame(sc, 1.5, name, size=(96, 54))
+    assert f.visible and f.strategy == name
+    for field in ("positions", "normals", "tangents", "binormals", "jacobian", "grid_uvs"):
+        a = getattr(f, field)
+        assert np.isfinite(a).all(), field
+        assert a.tobytes() == getattr(g, field).tobytes(), field  # deterministic
+    np.testing.assert_allclose(np.linalg.norm(f.normals, axis=1), 1.0, atol=1e-5)
+    np.testing.assert_array_equal(f.foam_heuristic, f.normals[:, 1])
+    P, P0 = f.positions.astype(np.float64), f.rest_positions.astype(np.float64)
+    # the mesh's safety margins hold: |y| <= max_amp and horizontal moves <= the offset it grew by
+    assert np.abs(P[:, 1]).max() <= f.max_amp * (1 + 1e-5) + 1e-6
+    assert np.abs(P[:, [0, 2]] - P0[:, [0, 2]]).max() <= f.offset * (1 + 1e-5) + 1e-5
+    # no triangle folds over: the displaced surface still faces up everywhere (Jacobian > 0)
+    a, c, b = P[f.indices[:, 0]], P[f.indices[:, 1]], P[f.indices[:, 2]]
+    assert np.all(np.cross(c - a, b - a)[:, 1] > 0)
+    assert np.all(f.jacobian > 0)
+    np.testing.assert_allclose(f.uvs, P0[:, [0, 2]] / sc.shading.foam_tile, rtol=1e-5, atol=1e-4)
+    if name == "gerstner_perlin":
+        S = sc.waves.normal_map_size
+        assert f.normal_map.shape == (S, S, 3) and not f.normal_map.flags.writeable
+    if name in ("sines", "gerstner", "gerstner_perlin"):
+        assert len(f.waves) == sc.waves.wave_count
+
+
+def test_registry_switch_keeps_the_clock():
+    sc = load_scene(ROOT / "scenes" / "sines.toml", ["mesh.resolution=16"])
+    oc = Ocean(sc, "sines")
+    for i in range(31):
+        oc.step(i / 60)
+    oc.set_strategy("gerstner")
+    f = oc.step(31 / 60)
+    assert f.time == 31 / 60 and f.strategy == "gerstner" and oc.time == 31 / 60
+    oc.set_strategy("flat")
+    f = oc.step(32 / 60)
+    assert f.time == 32 / 60 and f.max_amp == 0.0
+    np.testing.assert_array_equal(f.positions, f.rest_positions)
