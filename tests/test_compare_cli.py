@@ -282,3 +282,18 @@ def test_incidence_bands_from_capture_layers(tmp_path):
         hi_ok = ang <= row["hi"] if row["hi"] == 90.0 else ang < row["hi"]
         assert row["pixels"] == int(((ang >= row["lo"]) & hi_ok).sum())
     assert sum(b["pixels"] for b in rec["bands"] if b["quantity"] == "incidence_deg") == P.size // 3
+
+
+def test_bad_variance_and_all_nan(images):
+    ref = read_exr(images / "ref.exr").rgb
+    write_exr(images / "negvar.exr", {"RGB": ref, "variance": np.full(ref.shape, -1.0, np.float32)})
+    r = _run(images / "close.exr", images / "negvar.exr", "--out", images / "o")
+    assert r.exit_code == 4 and "negvar.exr: variance: 2880 negative values" in r.stderr  # 960 px x 3
+    write_exr(images / "allnan.exr", {"RGB": np.full(ref.shape, np.nan, np.float32)})
+    r = _run(images / "allnan.exr", images / "ref.exr", "--out", images / "o2")
+    assert r.exit_code == 1 and "nonfinite_pixels = 960" in r.stdout
+    rec = json.loads((images / "o2" / "metrics.json").read_text())
+    assert rec["metrics"]["mae"] is None  # nothing finite to measure: None, never NaN
+    write_exr(images / "grey.exr", {"RGB": ref[..., :1].repeat(3, -1)})
+    r = _run(images / "grey.exr", images / "ref.exr", "--out", images / "o3", "--json")
+    assert json.loads(r.stdout)["metrics"]["mae"] > 0

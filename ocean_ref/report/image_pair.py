@@ -24,7 +24,7 @@ import numpy as np
 
 from realtime.exr import ExrImage, atomic_write_bytes, read_exr, write_exr
 
-from ..errors import IncompatibleImagesError
+from ..errors import IncompatibleImagesError, MetricError
 from ..metrics import (
     METRIC_INFO,
     NOISE_K,
@@ -207,7 +207,10 @@ def compare_exr_files(test_path: str | Path, ref_path: str | Path, out_dir: str 
         say(d)
 
     say(f"metrics of {tp.name} against {rp.name} ({_size(r)}{', with variance' if var is not None else ''})")
-    pair = PairErrors(t, r, var, nan_policy="omit", flip_exposure=flip_exposure)
+    try:
+        pair = PairErrors(t, r, var, nan_policy="omit", flip_exposure=flip_exposure)
+    except MetricError as e:  # only the variance layer can be wrong here: name its file
+        raise MetricError(f"{rp}: {e}") from None
     names = applicable(3, var is not None)
     metrics = {n: pair.metric(n, empty="none") for n in names}
     quantities, water, band_notes = band_quantities(a, b)
