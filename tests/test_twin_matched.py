@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ocean_ref.twin import Twin, render_reference
-from ocean_ref.twin.flat import flat_sea_frame
+from ocean_ref.twin.flat import flat_sea_frame, swell_frame
 from ocean_ref.twin.shading import fresnel_exact, fresnel_factor, sample_bilinear_repeat
 from realtime.envmap import smooth_env
 from realtime.scene import scene_from_dict
@@ -102,22 +102,9 @@ def test_flat_sea_smooth_sky_reflects_the_mirrored_ray():
     np.testing.assert_allclose(ref.layers["P"], np.array([0, 3.0, 0]) + t[..., None] * d, atol=1e-3)
 
 
-def wavy_frame(scene, t: float = 0.0, amp: float = 0.4):
-    """A displaced 41x41 grid (sine swell) with analytic normals, foam and fog on (all terms active)."""
-    import dataclasses
-
-    from realtime.frame import freeze
-
-    fr = flat_sea_frame(scene, extent=60.0, n=41)
-    P = np.array(fr.positions, np.float64)
-    k = 2 * np.pi / 9.0
-    ph = k * P[:, 0] + 0.6 * k * P[:, 2] + t
-    P[:, 1] = amp * np.sin(ph)
-    N = np.stack([-amp * k * np.cos(ph), np.ones(len(P)), -0.6 * amp * k * np.cos(ph)], -1)
-    N /= np.linalg.norm(N, axis=1, keepdims=True)
-    foam = 0.5 + 0.5 * np.sin(np.arange(64)[:, None] * 0.7 + np.arange(64)[None, :] * 0.3)
-    return dataclasses.replace(fr, positions=freeze(P), normals=freeze(N), foam_heuristic=freeze(N[:, 1]),
-                               foam_texture=freeze(foam), time=t)
+def wavy_frame(scene, t: float = 0.0):
+    """A displaced 41x41 grid (sine swell) with analytic normals (foam and fog active with the scene)."""
+    return swell_frame(scene, t)
 
 
 def all_terms_scene():

@@ -51,3 +51,25 @@ def flat_sea_frame(scene, size: tuple[int, int] | None = None, environment: EnvM
         indices=freeze(F, np.uint32), foam_heuristic=freeze(N[:, 1]), jacobian=freeze(np.ones(V)),
         waves=None, normal_map=None, tex_coord_multi=(1.0, 1.0), uv_offset=(0.0, 0.0),
         foam_texture=freeze(np.full((8, 8), 0.5)), max_amp=0.0, offset=0.0)
+
+
+def swell_frame(scene, t: float = 0.0, amp: float = 0.4, extent: float = 60.0, n: int = 41,
+                environment: EnvMap | None = None) -> Frame:
+    """A sine swell y = amp sin(k x + 0.6 k z + t) (wavelength 9 m) on an n x n grid, analytic normals.
+
+    Independent of the wave strategies, so stored twin references change only when the twin does. The
+    foam texture is a fixed smooth pattern and the per-vertex heuristic foam factor is N.y.
+    """
+    import dataclasses
+
+    fr = flat_sea_frame(scene, extent=extent, n=n, environment=environment)
+    P = np.array(fr.positions, np.float64)
+    k = 2 * np.pi / 9.0
+    ph = k * P[:, 0] + 0.6 * k * P[:, 2] + t
+    P[:, 1] = amp * np.sin(ph)
+    N = np.stack([-amp * k * np.cos(ph), np.ones(len(P)), -0.6 * amp * k * np.cos(ph)], -1)
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    foam = 0.5 + 0.5 * np.sin(np.arange(64)[:, None] * 0.7 + np.arange(64)[None, :] * 0.3)
+    return dataclasses.replace(fr, positions=freeze(P), normals=freeze(N), foam_heuristic=freeze(N[:, 1]),
+                               foam_texture=freeze(foam), time=float(t), strategy="swell",
+                               max_amp=float(amp))
