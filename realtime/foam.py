@@ -87,7 +87,7 @@ def tileable_fbm(size: int, period: float, octaves: int, persistence: float, z: 
     weight = 0.0
     for i in range(octaves):  # a handful of octaves; each call is vectorised over all texels
         f, a = 2.0 ** i, persistence ** i
-        total += a * np.asarray(tileable2d(X * f, Y * f, period * f, period * f, z), np.float64)
+        total += a * tileable2d(X * f, Y * f, period * f, period * f, z, dtype=np.float32)
         weight += a
     return total / weight
 
