@@ -89,12 +89,23 @@ class Renders:
         if self.progress:
             print(f"ocean-ref compare: {msg}", file=sys.stderr, flush=True)
 
+    def _normal(self, values: dict) -> dict:
+        """``values`` without the entries the scene already has (so equal renders share one cache slot)."""
+        out = {}
+        for k, v in values.items():
+            section, key = k.split("__", 1)
+            cur = getattr(getattr(self.scene, section), key)
+            if cur != v and not (isinstance(v, list) and tuple(v) == cur):
+                out[k] = v
+        return out
+
     def frame_with(self, values: dict):
         """The Frame with other scene values (validated by the scene model)."""
         return self.frame.with_scene(self.scene.with_values(**values)) if values else self.frame
 
     def realtime(self, **values):
         """The real-time (GL) render with the scene's values changed by ``values`` (``section__key``)."""
+        values = self._normal(values)
         k = _key(values)
         if k not in self._gl:
             from realtime.capture import capture
@@ -109,6 +120,7 @@ class Renders:
 
     def reference(self, mode: str, **values):
         """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: spp)."""
+        values = self._normal(values)
         k = (mode, *_key(values))
         if k not in self._ref:
             from ..twin.render import render_reference

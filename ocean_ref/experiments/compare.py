@@ -134,14 +134,21 @@ def _clean(x):
     return str(x)
 
 
-def _measure(c: Comparison, distance, incidence) -> M.PairErrors:
-    """Fill ``c.metrics``, ``c.bands`` and ``c.noise_sigma``; returns the pair (its maps)."""
+def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErrors:
+    """Fill ``c.metrics``, ``c.bands`` and ``c.noise_sigma``; returns the pair (its maps).
+
+    ``full=False`` (secondary comparisons) leaves out HDR-FLIP and the band tables, the costly parts
+    (about 1.5 s per 640x360 pair on 2 cores).
+    """
     var = None if c.variance is None else np.maximum(np.asarray(c.variance, np.float64), 0.0)
     pair = M.PairErrors(np.asarray(c.test, np.float64), np.asarray(c.reference, np.float64), var,
                         nan_policy="raise")
-    names = list(HEADLINE_METRICS) + (["outside_noise_fraction"] if var is not None else [])
+    names = [n for n in HEADLINE_METRICS if full or n != "hdr_flip"]
+    names += ["outside_noise_fraction"] if var is not None else []
     c.metrics = {n: pair.metric(n, c.mask, empty="none") for n in names}
     bands = {}
+    if not full:
+        distance = incidence = None
     if distance is not None:
         bands["distance_m"] = (np.nan_to_num(np.asarray(distance, np.float64), nan=-1.0), DISTANCE_EDGES_M)
     if incidence is not None:
@@ -241,7 +248,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
         t0 = clock()
         inc = _incidence(res, renders)
         for i, c in enumerate(res.comparisons):
-            p = _measure(c, res.distance, inc)
+            p = _measure(c, res.distance, inc, full=i == 0)
             if i == 0:
                 pairs[name] = p
         timings.metrics += clock() - t0

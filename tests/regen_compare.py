@@ -1,0 +1,95 @@
+"""Stored baselines of ``ocean-ref compare``: how they are made and what the regression test checks.
+
+Regenerate (explicitly, never to make a test pass; say why in the commit)::
+
+    .venv/bin/python -m tests.regen_compare              # every scenes/*.toml
+    .venv/bin/python -m tests.regen_compare storm calm   # some of them
+
+Each baseline is ``tests/references/compare/<scene>.json``: the headline metrics of every experiment
+of a small compare (:data:`SIZE`, :data:`SPP` spp, all experiments) with metadata (scene digest,
+size, spp, seed, Mitsuba variant, GL renderer, date, command, versions). ``tests/test_compare_regression.py``
+re-runs the same compare and asserts (1) every headline metric within the ``[compare.*]`` bounds of
+``tolerances.toml`` (the price of each shortcut may not grow past its bound; each per-scene override
+states its reason) and (2) the metrics equal the stored baseline where the run is reproducible (same
+Mitsuba variant and GL renderer), to :data:`BASELINE_RTOL`.
+
+After a regeneration the script prints each experiment's values and the bound they would need, so a
+changed price is seen and argued for, not silently absorbed.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BASELINE_DIR = ROOT / "tests" / "references" / "compare"
+SIZE = (160, 90)
+SPP = 8
+BASELINE_RTOL = 1e-4  # the same machine kind re-renders bit-identically; this absorbs JSON rounding
+JUDGED = ("mae", "ciede2000_mean")
+
+
+def scene_files() -> list[Path]:
+    return sorted((ROOT / "scenes").glob("*.toml"))
+
+
+def environment() -> dict:
+    """What makes a run reproducible: the Mitsuba variant and the GL renderer string."""
+    from ocean_ref.variant import choose_variant
+
+    variant, _ = choose_variant("auto")
+    try:
+        from realtime.capture import shared_renderer
+        from realtime.gl.context import renderer_string
+
+        gl = renderer_string(shared_renderer().ctx)
+    except Exception:  # noqa: BLE001 - informational only
+        gl = "unknown"
+    return {"variant": variant, "gl_renderer": gl}
+
+
+def run_small(path: Path, out_dir: Path):
+    """The regression compare of one scene file (every experiment, small, no report)."""
+    from ocean_ref.experiments import run_compare
+
+    return run_compare(path, out_dir=out_dir, spp=SPP, size=SIZE, experiments="all", progress=False,
+                       write_report=False)
+
+
+def headline(metrics: dict) -> dict:
+    return {name: e["comparisons"][0]["metrics"] for name, e in metrics["experiments"].items()}
+
+
+def regenerate(names: list[str]) -> None:
+    import tempfile
+
+    import numpy as np
+
+    BASELINE_DIR.mkdir(parents=True, exist_ok=True)
+    env = environment()
+    for path in scene_files():
+        if names and path.stem not in names:
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            res = run_small(path, Path(tmp))
+        data = {
+            "metadata": {"scene": path.stem, "scene_digest": res.metrics["scene_digest"], "size": list(SIZE),
+                         "spp": SPP, "seed": res.metrics["seed"], **env,
+                         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+                         "command": "python -m tests.regen_compare " + " ".join(names),
+                         "numpy": np.__version__},
+            "headline": headline(res.metrics),
+        }
+        (BASELINE_DIR / f"{path.stem}.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+        print(f"[{path.stem}] -> {BASELINE_DIR / (path.stem + '.json')}")
+        for exp, m in data["headline"].items():
+            print(f"  {exp:<9} " + "  ".join(f"{k} {m[k]:.4g}" for k in JUDGED))
+        for v in res.violations:
+            print(f"  OUTSIDE TOLERANCE: {v}")
+
+
+if __name__ == "__main__":
+    regenerate(sys.argv[1:])

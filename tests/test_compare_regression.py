@@ -1,0 +1,70 @@
+"""Regression of ``ocean-ref compare`` on every shipped scene against tolerances.toml and stored baselines.
+
+A small compare (160x90, 8 spp, every experiment; see :mod:`tests.regen_compare`) per scene file:
+
+1. every experiment's headline metrics lie within the ``[compare.*]`` bounds of ``tolerances.toml``
+   (``[compare.default]`` for the control, ``[compare.<scene>.<experiment>]`` overrides with reasons
+   for the priced shortcuts);
+2. the control is below 1e-3 MAE on every scene (the two renderers are aligned);
+3. where the run is reproducible (same Mitsuba variant and GL renderer as the stored baseline), the
+   metrics equal the baseline ``tests/references/compare/<scene>.json`` to ``BASELINE_RTOL``.
+
+Baselines change only through ``python -m tests.regen_compare``.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ocean_ref.experiments.control import CONTROL_MAE_LIMIT
+from ocean_ref.tolerances import load_tolerances
+from tests import regen_compare as rc
+
+pytestmark = [pytest.mark.slow, pytest.mark.gl, pytest.mark.mitsuba]
+
+SCENES = rc.scene_files()
+
+
+@pytest.fixture(scope="module")
+def env():
+    return rc.environment()
+
+
+@pytest.mark.parametrize("path", SCENES, ids=[p.stem for p in SCENES])
+def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
+    res = rc.run_small(path, tmp_path)
+    head = rc.headline(res.metrics)
+    assert list(head) == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+
+    # 1. tolerances.toml: no violation; the bounds of the priced shortcuts come from reasoned overrides
+    tol = load_tolerances()
+    assert res.violations == [], "\n".join(res.violations)
+    for exp in head:
+        if exp != "control":
+            assert (path.stem, exp) in tol.overrides, f"no [compare.{path.stem}.{exp}] bound in tolerances.toml"
+            assert tol.overrides[(path.stem, exp)].reason
+
+    # 2. the control: both renderers see the same world
+    assert head["control"]["mae"] < CONTROL_MAE_LIMIT
+    assert res.trustworthy
+    # each priced shortcut costs more than the alignment error (else the experiment measures nothing)
+    for exp in ("fresnel", "deep", "fog", "specular"):
+        assert head[exp]["mae"] > head["control"]["mae"], exp
+
+    # 3. the stored baseline
+    base_file = rc.BASELINE_DIR / f"{path.stem}.json"
+    assert base_file.is_file(), f"missing baseline {base_file}: run python -m tests.regen_compare"
+    base = json.loads(base_file.read_text())
+    meta = base["metadata"]
+    assert meta["size"] == list(rc.SIZE) and meta["spp"] == rc.SPP
+    if meta["scene_digest"] != res.metrics["scene_digest"]:
+        pytest.fail(f"{path.name} changed since its baseline (digest {meta['scene_digest']} -> "
+                    f"{res.metrics['scene_digest']}): regenerate with python -m tests.regen_compare {path.stem}")
+    if (meta["variant"], meta["gl_renderer"]) != (env["variant"], env["gl_renderer"]):
+        pytest.skip(f"baseline made with {meta['variant']} / {meta['gl_renderer']}, this run uses "
+                    f"{env['variant']} / {env['gl_renderer']}: only the tolerance bounds apply")
+    for exp, m in base["headline"].items():
+        for k in rc.JUDGED:
+            assert head[exp][k] == pytest.approx(m[k], rel=rc.BASELINE_RTOL, abs=1e-12), (exp, k)
