@@ -87,8 +87,16 @@ class Frame:
         return self.camera.width, self.camera.height
 
     def with_scene(self, scene) -> Frame:
-        """The same geometry with other shading parameters (fidelity switches never move the mesh)."""
-        return dataclasses.replace(self, scene=scene)
+        """The same geometry with other shading parameters (fidelity switches never move the mesh).
+
+        A new ``shading.foam_tile`` rescales the texture coordinates so ``uvs`` stays rest xz / tile.
+        """
+        old, new = float(self.scene.shading.foam_tile), float(scene.shading.foam_tile)
+        if old == new:
+            return dataclasses.replace(self, scene=scene)
+        r = old / new
+        return dataclasses.replace(self, scene=scene, grid_uvs=freeze(self.grid_uvs.astype(np.float64) * r),
+                                   uv_offset=(self.uv_offset[0] * r, self.uv_offset[1] * r))
 
     def save(self, path: str | Path) -> None:
         """Write every array and the scalar fields as ``.npz`` (atomically)."""

@@ -433,3 +433,12 @@ def test_registry_switch_keeps_the_clock():
     f = oc.step(32 / 60)
     assert f.time == 32 / 60 and f.max_amp == 0.0
     np.testing.assert_array_equal(f.positions, f.rest_positions)
+
+
+def test_with_scene_keeps_the_geometry_and_rescales_uvs_for_a_new_foam_tile():
+    f = frame_of(SineTest(), t=0.2)
+    g = f.with_scene(f.scene.with_values(shading__fog="off"))
+    assert g.positions is f.positions and g.grid_uvs is f.grid_uvs and g.scene.shading.fog == "off"
+    h = f.with_scene(f.scene.with_values(shading__foam_tile=2.5))
+    assert h.positions is f.positions and not h.grid_uvs.flags.writeable
+    np.testing.assert_allclose(h.uvs, f.rest_positions[:, [0, 2]] / 2.5, rtol=1e-5, atol=1e-4)
