@@ -43,7 +43,7 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     assert res.violations == [], "\n".join(res.violations)
     for exp in head:
         if exp != "control":
-            assert (path.stem, exp) in tol.overrides, f"no [compare.{path.stem}.{exp}] bound in tolerances.toml"
+            assert (path.stem, exp) in tol.overrides, f"no [compare.{path.stem}.{exp}] in tolerances.toml"
             assert tol.overrides[(path.stem, exp)].reason
 
     # 2. the control: both renderers see the same world
@@ -61,7 +61,7 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     assert meta["size"] == list(rc.SIZE) and meta["spp"] == rc.SPP
     if meta["scene_digest"] != res.metrics["scene_digest"]:
         pytest.fail(f"{path.name} changed since its baseline (digest {meta['scene_digest']} -> "
-                    f"{res.metrics['scene_digest']}): regenerate with python -m tests.regen_compare {path.stem}")
+                    f"{res.metrics['scene_digest']}): regenerate: python -m tests.regen_compare {path.stem}")
     if (meta["variant"], meta["gl_renderer"]) != (env["variant"], env["gl_renderer"]):
         pytest.skip(f"baseline made with {meta['variant']} / {meta['gl_renderer']}, this run uses "
                     f"{env['variant']} / {env['gl_renderer']}: only the tolerance bounds apply")
