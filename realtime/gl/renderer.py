@@ -99,7 +99,7 @@ _FACES = {
 FACE_ROTATIONS = {k: np.array(v, np.float64).T for k, v in _FACES.items()}
 
 
-class RenderError(OceanError, RuntimeError):
+class DrawError(OceanError, RuntimeError):
     """The frame cannot be drawn (inconsistent arrays)."""
 
 
@@ -242,23 +242,23 @@ class Renderer:
             a = getattr(frame, k)
             shape = (V, c) if c else (V,)
             if a is None or a.shape != shape:
-                raise RenderError(f"Frame.{k} has shape {None if a is None else a.shape}, expected {shape} "
+                raise DrawError(f"Frame.{k} has shape {None if a is None else a.shape}, expected {shape} "
                                   f"for grid {frame.grid_shape}")
         if frame.indices.ndim != 2 or frame.indices.shape[1] != 3:
-            raise RenderError(f"Frame.indices has shape {frame.indices.shape}, expected (T, 3)")
+            raise DrawError(f"Frame.indices has shape {frame.indices.shape}, expected (T, 3)")
         if frame.indices.size and int(frame.indices.max()) >= V:
-            raise RenderError(f"Frame.indices refers to vertex {int(frame.indices.max())} of {V}")
+            raise DrawError(f"Frame.indices refers to vertex {int(frame.indices.max())} of {V}")
         if gp and frame.normal_map is None:
-            raise RenderError("a GerstnerPerlin Frame needs a normal_map")
+            raise DrawError("a GerstnerPerlin Frame needs a normal_map")
         if gp and len(frame.waves) > MAX_WAVES:
-            raise RenderError(f"{len(frame.waves)} waves; the shader holds at most {MAX_WAVES}")
+            raise DrawError(f"{len(frame.waves)} waves; the shader holds at most {MAX_WAVES}")
 
     def prepare(self, frame) -> None:
         """Upload what changed since the last frame: vertex buffers, indices if the grid changed, textures.
 
         Raises
         ------
-        RenderError
+        DrawError
             The Frame's arrays are inconsistent (shapes, indices out of range, missing normal map).
         """
         self._texture("env", frame.environment.data, repeat_y=False)

@@ -1,0 +1,127 @@
+"""Renderer state: cached GL objects, in-place re-uploads, no stale state between frames, drawing into a
+caller's framebuffer, and typed errors for inconsistent Frames."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from realtime.envmap import smooth_env
+from realtime.errors import GLContextError
+from realtime.scene import scene_from_dict
+
+pytestmark = pytest.mark.gl
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    from realtime.gl import Renderer, headless_context
+
+    try:
+        ctx = headless_context()
+    except GLContextError as e:
+        pytest.skip(f"no headless OpenGL context: {e}")
+    r = Renderer(ctx)
+    yield r
+    r.release()
+    ctx.release()
+
+
+def frames():
+    from realtime.gl.synthetic import grid_frame
+    from realtime.waves.base import Surface
+
+    sc = scene_from_dict({"camera": {"eye": [0.0, 6.0, 0.0], "target": [-14.0, 1.0, 22.0],
+                                     "resolution": [96, 54]}})
+    env = smooth_env()
+
+    def wavy(t):
+        def surf(x0, z0, _t):
+            k = 2 * np.pi / 9.0
+            y = 0.4 * np.sin(k * x0 + 0.6 * k * z0 + t)
+            gx, gz = 0.4 * k * np.cos(k * x0 + 0.6 * k * z0 + t), 0.24 * k * np.cos(k * x0 + 0.6 * k * z0 + t)
+            n = np.stack([-gx, np.ones_like(y), -gz], -1)
+            n /= np.linalg.norm(n, axis=-1, keepdims=True)
+            one, zero = np.ones_like(y), np.zeros_like(y)
+            return Surface(np.stack([x0, y, z0], -1), n, np.stack([zero, gz, one], -1),
+                           np.stack([one, gx, zero], -1), one)
+        return surf
+
+    a = grid_frame(sc, n=48, extent=200.0, centre=(-14, 22), surface=wavy(0.0), environment=env)
+    b = grid_frame(sc, n=48, extent=200.0, centre=(-14, 22), surface=wavy(1.3), environment=env)
+    c = grid_frame(sc, n=33, extent=150.0, centre=(-10, 20), surface=wavy(2.1), environment=env)
+    return a, b, c
+
+
+def test_buffers_are_rewritten_in_place_and_textures_uploaded_once(renderer):
+    a, b, c = frames()
+    ra = renderer.render(a)
+    env_tex = renderer._tex["env"][1]
+    pos_buf, idx_buf, vao = renderer._bufs["pos"], renderer._bufs["idx"], renderer._vaos["general"]
+    rb = renderer.render(b)  # same grid: vertex buffers written in place, indices untouched
+    assert renderer._tex["env"][1] is env_tex
+    assert renderer._bufs["pos"] is pos_buf and renderer._bufs["idx"] is idx_buf
+    assert renderer._vaos["general"] is vao
+    assert np.abs(ra.rgb - rb.rgb).max() > 0.05  # the waves moved
+    rc = renderer.render(c)  # another grid: new buffers and vertex array
+    assert renderer._bufs["pos"] is not pos_buf and renderer._vaos["general"] is not vao
+    assert renderer._tex["env"][1] is env_tex  # the same sky is never uploaded twice
+    # no stale state: drawing a again after b and c reproduces it bit for bit
+    ra2 = renderer.render(a)
+    assert np.array_equal(ra.rgb, ra2.rgb)
+    for k in ra.layers:
+        assert np.array_equal(ra.layers[k], ra2.layers[k]), k
+    assert rc.rgb.shape == (54, 96, 3)
+
+
+def test_colour_only_target_equals_the_layered_rgb(renderer):
+    a, _, _ = frames()
+    full = renderer.render(a, layers=True)
+    rgb = renderer.render(a, layers=False)
+    assert set(rgb.layers) == {"mask"}
+    assert np.array_equal(full.rgb, rgb.rgb) and np.array_equal(full.layers["mask"], rgb.layers["mask"])
+
+
+def test_draw_into_a_callers_framebuffer(renderer):
+    # the viewer's use: any framebuffer of the context (here an 8-bit one, as a window's would be)
+    a, _, _ = frames()
+    ref = renderer.render(a, layers=False)
+    ctx = renderer.ctx
+    fbo = ctx.framebuffer(color_attachments=[ctx.texture((96, 54), 4)],
+                          depth_attachment=ctx.depth_renderbuffer((96, 54)))
+    renderer.prepare(a)
+    renderer.draw(a, framebuffer=fbo)
+    img = np.frombuffer(fbo.read(components=3), np.uint8).reshape(54, 96, 3)[::-1] / 255.0
+    assert np.abs(img - np.clip(ref.rgb, 0, 1)).max() <= 1.0 / 255 + 1e-6
+    fbo.release()
+
+
+def test_inconsistent_frames_raise_typed_errors(renderer):
+    from realtime.gl import DrawError
+
+    a, _, _ = frames()
+    with pytest.raises(DrawError, match=r"Frame\.normals has shape \(10, 3\), expected \(2304, 3\)"):
+        renderer.render(dataclasses.replace(a, normals=np.zeros((10, 3), np.float32)))
+    bad = a.indices.copy()
+    bad[0, 0] = 99999
+    with pytest.raises(DrawError, match="refers to vertex 99999 of 2304"):
+        renderer.render(dataclasses.replace(a, indices=bad))
+    with pytest.raises(DrawError, match="needs a normal_map"):
+        renderer.render(dataclasses.replace(a, strategy="gerstner_perlin", waves=_one_wave()))
+
+
+def _one_wave():
+    from realtime.waves.base import WaveSet
+
+    return WaveSet(np.array([0.5]), np.array([0.1]), np.array([0.0]), np.array([2.2]),
+                   np.array([[1.0, 0.0]]), np.array([4.4]))
+
+
+def test_invisible_frame_draws_only_the_sky(renderer):
+    a, _, _ = frames()
+    res = renderer.render(dataclasses.replace(a, visible=False))
+    assert np.all(res.layers["mask"] == 0)
+    expect = a.environment.lookup(a.camera.pixel_rays())
+    assert np.abs(res.rgb - expect).max() <= 1e-3
