@@ -142,22 +142,30 @@ def _layer_table(layer: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
     Returns ``(T, S)``: T (12, 65536) holds the (x, y) parts, S (4, 65536) the gradients' z
     components that multiply fz (layer Z) or fz - 1 (layer Z+1) in the K rows (4, 5, 10, 11).
     """
-    g = GRADIENTS[_P[_HXY + layer] & 15]  # (257, 257, 3)
-    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    g = GRADIENTS.astype(dtype_str)[_P[_HXY + layer] & 15]  # (257, 257, 3) lattice gradients
+    gx, gy, gz = (np.ascontiguousarray(g[..., k]) for k in range(3))
 
-    def corner(dx, dy):
-        # corner (dx, dy) of cell (X, Y) is the lattice point (X+dx, Y+dy); K folds -dx, -dy.
-        sl = (slice(dx, 256 + dx), slice(dy, 256 + dy))
-        return gx[sl], gy[sl], -gx[sl] * dx - gy[sl] * dy, gz[sl]
+    def c(a, dx, dy):  # a at corner (dx, dy) of every cell (X, Y): lattice point (X+dx, Y+dy)
+        return a[dx:256 + dx, dy:256 + dy]
 
-    c00, c01, c10, c11 = corner(0, 0), corner(0, 1), corner(1, 0), corner(1, 1)
-    rows = []
-    for k in range(3):  # Ax, Ay, K of the dx = 0 corners (dy = 0, 1)
-        rows += [c00[k], c01[k]]
-    for k in range(3):  # dx = 1 minus dx = 0
-        rows += [c10[k] - c00[k], c11[k] - c01[k]]
-    T = np.stack([r.reshape(-1) for r in rows]).astype(dtype_str)
-    S = np.stack([c00[3], c01[3], c10[3] - c00[3], c11[3] - c01[3]]).reshape(4, -1).astype(dtype_str)
+    T = np.empty((12, 256, 256), dtype_str)
+    # rows 0-5: Ax, Ay, K of the dx = 0 corners (dy = 0, 1); K_c = -Ax dx - Ay dy
+    T[0], T[1], T[2], T[3] = c(gx, 0, 0), c(gx, 0, 1), c(gy, 0, 0), c(gy, 0, 1)
+    T[4] = 0
+    np.negative(c(gy, 0, 1), out=T[5])
+    # rows 6-11: the same for dx = 1 minus dx = 0
+    np.subtract(c(gx, 1, 0), c(gx, 0, 0), out=T[6])
+    np.subtract(c(gx, 1, 1), c(gx, 0, 1), out=T[7])
+    np.subtract(c(gy, 1, 0), c(gy, 0, 0), out=T[8])
+    np.subtract(c(gy, 1, 1), c(gy, 0, 1), out=T[9])
+    np.negative(c(gx, 1, 0), out=T[10])  # K10 - K00 = -gx10
+    np.subtract(c(gy, 0, 1), c(gx, 1, 1), out=T[11])  # K11 - K01 = -gx11 - gy11 + gy01
+    T[11] -= c(gy, 1, 1)
+    S = np.empty((4, 256, 256), dtype_str)
+    S[0], S[1] = c(gz, 0, 0), c(gz, 0, 1)
+    np.subtract(c(gz, 1, 0), c(gz, 0, 0), out=S[2])
+    np.subtract(c(gz, 1, 1), c(gz, 0, 1), out=S[3])
+    T, S = T.reshape(12, -1), S.reshape(4, -1)
     T.flags.writeable = False
     S.flags.writeable = False
     return T, S
@@ -191,6 +199,82 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     return table
 
 
+CHUNK = 16384  # points per block of the fast path (fits the gathered table rows in L2)
+
+
+class SlicePoints:
+    """Points prepared once for repeated ``perlin3_slice`` evaluations at different z.
+
+    Holds what does not depend on z: the cell index into the per-cell table, the fractions (fx, fy)
+    and their fades (and fade derivatives). The normal map evaluates the same texel inputs every
+    frame, so it keeps one of these per map size.
+    """
+
+    def __init__(self, x, y, dtype=np.float32):
+        self.dtype = np.dtype(dtype)
+        xy = np.stack(np.broadcast_arrays(np.asarray(x, self.dtype), np.asarray(y, self.dtype)))
+        self.shape = xy.shape[1:]
+        xy = xy.reshape(2, -1)
+        cell = np.floor(xy)
+        self.f = xy - cell  # (fx, fy)
+        with np.errstate(invalid="ignore"):  # NaN inputs: any cell, the NaN fraction propagates
+            ci = cell.astype(np.int32)
+        ci &= 255
+        self.idx = ci[0] * 256 + ci[1]
+        self.uv = fade(self.f)
+        self._duv = None
+
+    @property
+    def duv(self) -> np.ndarray:
+        """fade'(f) = 30 f^2 (f - 1)^2, for the gradient."""
+        if self._duv is None:
+            t = self.f * (self.f - 1)
+            self._duv = 30 * t * t
+        return self._duv
+
+    def evaluate(self, z: float, gradient: bool = False):
+        """Noise (and gradient) at the prepared points in the plane ``z``."""
+        table = _slice_table(float(z), self.dtype.str)
+        N = self.idx.size
+        outs = [np.empty(N, self.dtype) for _ in range(3 if gradient else 1)]
+        # blocks of CHUNK points keep the (12, CHUNK) gather and its temporaries in cache
+        for lo in range(0, N, CHUNK):
+            sl = slice(lo, min(lo + CHUNK, N))
+            res = self._block(table, sl, gradient)
+            for o, r in zip(outs, res, strict=True):
+                o[sl] = r
+        outs = [o.reshape(self.shape) for o in outs]
+        return tuple(outs) if gradient else outs[0]
+
+    def _block(self, table, sl, gradient):
+        T = table.take(self.idx[sl], axis=1)  # (12, n): one gather per point
+        f, uv = self.f[:, sl], self.uv[:, sl]
+        fx, fy = f[0:1], f[1:2]
+        u, v = uv[0:1], uv[1]
+        # d0: the dx = 0 corner functions (dy = 0 | 1); dd: their x-differences to the dx = 1 corners
+        d0 = T[0:2] * fx
+        d0 += T[2:4] * fy
+        d0 += T[4:6]
+        dd = T[6:8] * fx
+        dd += T[8:10] * fy
+        dd += T[10:12]
+        ab = u * dd
+        ab += d0  # x-lerp: (a, b) at dy = 0 and dy = 1
+        a, b = ab[0], ab[1]
+        ba = b - a
+        n = v * ba
+        n += a  # y-lerp
+        if not gradient:
+            return (n,)
+        # product rule on n = lerp(v, lerp(u, d00, d10), lerp(u, d01, d11)), du = fade'(fx)
+        duv = self.duv[:, sl]
+        gx2 = T[0:2] + u * T[6:8] + duv[0:1] * dd
+        gy2 = T[2:4] + u * T[8:10]
+        gx = gx2[0] + v * (gx2[1] - gx2[0])
+        gy = gy2[0] + v * (gy2[1] - gy2[0]) + duv[1] * ba
+        return n, gx, gy
+
+
 def perlin3_slice(x, y, z: float, *, dtype=np.float32, gradient: bool = False):
     """``perlin3(x, y, z)`` for one scalar ``z``: the per-frame fast path (optionally with gradient).
 
@@ -209,38 +293,7 @@ def perlin3_slice(x, y, z: float, *, dtype=np.float32, gradient: bool = False):
     -------
     n or (n, dn_dx, dn_dy) : ndarray
     """
-    dtype = np.dtype(dtype)
-    xy = np.stack(np.broadcast_arrays(np.asarray(x, dtype), np.asarray(y, dtype)))
-    shape = xy.shape[1:]
-    xy = xy.reshape(2, -1)
-    cell = np.floor(xy)
-    f = xy - cell  # (fx, fy)
-    with np.errstate(invalid="ignore"):
-        ci = cell.astype(np.int32)
-    ci &= 255
-    idx = ci[0] * 256 + ci[1]
-    T = _slice_table(float(z), dtype.str).take(idx, axis=1)  # (12, N): one gather per point
-    fx, fy = f[0:1], f[1:2]
-    uv = fade(f)
-    u = uv[0:1]
-    # d0: the dx = 0 corner functions (dy = 0 | 1); dd: their x-differences to the dx = 1 corners.
-    d0 = T[0:2] * fx + T[2:4] * fy + T[4:6]
-    dd = T[6:8] * fx + T[8:10] * fy + T[10:12]
-    ab = d0 + u * dd  # x-lerp: (a, b) at dy = 0 and dy = 1
-    a, b = ab[0], ab[1]
-    ba = b - a
-    n = a + uv[1] * ba  # y-lerp
-    if not gradient:
-        return n.reshape(shape)
-    # Product rule on n = lerp(v, lerp(u, d00, d10), lerp(u, d01, d11)) with du = fade'(fx).
-    t = f * (f - 1)
-    duv = 30 * t * t  # fade'(t) = 30 t^2 (t - 1)^2
-    gx2 = T[0:2] + u * T[6:8] + duv[0:1] * dd
-    gy2 = T[2:4] + u * T[8:10]
-    v = uv[1]
-    gx = gx2[0] + v * (gx2[1] - gx2[0])
-    gy = gy2[0] + v * (gy2[1] - gy2[0]) + duv[1] * ba
-    return n.reshape(shape), gx.reshape(shape), gy.reshape(shape)
+    return SlicePoints(x, y, dtype).evaluate(z, gradient)
 
 
 # ---------------------------------------------------------------------------------------------

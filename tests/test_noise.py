@@ -104,6 +104,18 @@ def test_slice_gradient_equals_central_differences():
     np.testing.assert_allclose(gy32, gy, atol=1e-4)
 
 
+def test_slice_across_blocks_equals_perlin3():
+    # more points than one evaluation block (noise.CHUNK): block edges must not show
+    rng = np.random.default_rng(10)
+    n_pts = 3 * noise.CHUNK + 17
+    x, y = rng.uniform(-100, 100, (2, n_pts))
+    n, gx, gy = noise.perlin3_slice(x, y, 3.75, dtype=np.float64, gradient=True)
+    np.testing.assert_allclose(n, noise.perlin3(x, y, 3.75), atol=1e-12)
+    _, gx1, gy1 = noise.perlin3_slice(x[-100:], y[-100:], 3.75, dtype=np.float64, gradient=True)
+    np.testing.assert_array_equal(gx[-100:], gx1)
+    np.testing.assert_array_equal(gy[-100:], gy1)
+
+
 def test_slice_keeps_input_shape():
     x = np.zeros((4, 5)) + 0.3
     n, gx, gy = noise.perlin3_slice(x, x.T[:1].T * 0 + 0.7, 1.5, gradient=True)

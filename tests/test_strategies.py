@@ -347,9 +347,10 @@ def test_normal_map_tiles_and_is_unit_length():
     t_ms = time_ms(3.2)
     H = height_map(S, t_ms)
     # the heights repeat with period S: H(S, j) == H(0, j) and H(i, S) == H(i, 0), exactly
-    j = np.arange(S)
-    np.testing.assert_array_equal(height_map(S, t_ms, np.full(S, S), j), H[0])
-    np.testing.assert_array_equal(height_map(S, t_ms, j, np.full(S, S)), H[:, 0])
+    j, zero, full = np.arange(S), np.zeros(S, int), np.full(S, S)
+    np.testing.assert_array_equal(height_map(S, t_ms, full, j), height_map(S, t_ms, zero, j))
+    np.testing.assert_array_equal(height_map(S, t_ms, j, full), height_map(S, t_ms, j, zero))
+    np.testing.assert_allclose(height_map(S, t_ms, zero, j), H[0], atol=1e-6)
     # the full map equals the pointwise evaluation
     ii, jj = np.meshgrid(j, j, indexing="ij")
     np.testing.assert_allclose(height_map(S, t_ms, ii, jj), H, atol=1e-6)

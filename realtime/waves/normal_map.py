@@ -36,7 +36,7 @@ from functools import lru_cache
 import numpy as np
 
 from realtime.errors import SceneError
-from realtime.noise import perlin3_slice, tile_blend
+from realtime.noise import SlicePoints, perlin3_slice, tile_blend
 
 ROTATION = 0.4  # radians about the time axis (step 2)
 
@@ -46,48 +46,50 @@ def time_ms(t: float) -> int:
     return int(math.floor(t * 1000.0))
 
 
-@lru_cache(maxsize=4)
-def _inputs(S: int) -> tuple[np.ndarray, np.ndarray]:
-    """Rotated (x, y) noise inputs of the four tile calls, (4, S*S) float32 each (per map size)."""
-    i, j = np.meshgrid(np.arange(S, dtype=np.float64), np.arange(S, dtype=np.float64), indexing="ij")
+def _rotated(i, j, S: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rotated (x, y) noise inputs of the four tile calls n00, n10, n11, n01, (4, M) float32."""
     c, s = math.cos(ROTATION), math.sin(ROTATION)
-    xs, ys = [], []
-    for a, b in ((i, j), (i - S, j), (i - S, j - S), (i, j - S)):  # n00, n10, n11, n01
-        xs.append((a * c - b * s).reshape(-1))
-        ys.append((a * s + b * c).reshape(-1))
-    x, y = np.stack(xs).astype(np.float32), np.stack(ys).astype(np.float32)
-    x.flags.writeable = False
-    y.flags.writeable = False
+    pairs = ((i, j), (i - S, j), (i - S, j - S), (i, j - S))  # integer offsets before rotating
+    x = np.stack([(a * c - b * s).reshape(-1) for a, b in pairs]).astype(np.float32)
+    y = np.stack([(a * s + b * c).reshape(-1) for a, b in pairs]).astype(np.float32)
     return x, y
+
+
+@lru_cache(maxsize=4)
+def _prepared(S: int) -> tuple[SlicePoints, np.ndarray]:
+    """The S x S texel inputs prepared for noise evaluation, and the four blend weights (4, S*S).
+
+    Both are the same every frame (only the time layer changes), so they are built once per size.
+    """
+    i, j = np.meshgrid(np.arange(S, dtype=np.float64), np.arange(S, dtype=np.float64), indexing="ij")
+    pts = SlicePoints(*_rotated(i, j, S), dtype=np.float32)
+    i, j = i.reshape(-1), j.reshape(-1)
+    wgt = np.stack([(S - i) * (S - j), i * (S - j), i * j, (S - i) * j]) / (S * S)  # eq. 4 weights
+    wgt = wgt.astype(np.float32)
+    wgt.flags.writeable = False
+    return pts, wgt
 
 
 def height_map(S: int, t_ms: int, i=None, j=None) -> np.ndarray:
     """Tileable heights H (S, S) float32 at integer time ``t_ms`` (step 3).
 
     With index arrays ``i``, ``j`` (any integers, e.g. S to check the period) it evaluates those
-    texels instead, with the same formula and float32 inputs.
+    texels instead, through :func:`realtime.noise.tile_blend` (the same formula, written out).
     """
     S = int(S)
     if S < 2:
         raise SceneError("normal map needs at least 2 texels", key="waves.normal_map_size", value=S,
                          allowed="integers in [8, 4096]")
     if i is None:
-        x, y = _inputs(S)
-        n = perlin3_slice(x, y, float(t_ms), dtype=np.float32)
-        ii, jj = np.meshgrid(np.arange(S, dtype=np.float32), np.arange(S, dtype=np.float32),
-                             indexing="ij")
-        shape = (S, S)
-    else:
-        ii, jj = np.broadcast_arrays(np.asarray(i, np.float64), np.asarray(j, np.float64))
-        shape = ii.shape
-        c, s = math.cos(ROTATION), math.sin(ROTATION)
-        pairs = ((ii, jj), (ii - S, jj), (ii - S, jj - S), (ii, jj - S))
-        x = np.stack([(a * c - b * s).reshape(-1) for a, b in pairs]).astype(np.float32)
-        y = np.stack([(a * s + b * c).reshape(-1) for a, b in pairs]).astype(np.float32)
-        n = perlin3_slice(x, y, float(t_ms), dtype=np.float32)
-        ii, jj = ii.astype(np.float32), jj.astype(np.float32)
-    n00, n10, n11, n01 = (n[k].reshape(shape) for k in range(4))
-    return tile_blend(n00, n10, n11, n01, ii, jj, np.float32(S), np.float32(S))
+        pts, wgt = _prepared(S)
+        n = pts.evaluate(float(t_ms))  # (4, S*S): n00, n10, n11, n01
+        n *= wgt
+        return n.sum(axis=0).reshape(S, S)
+    ii, jj = np.broadcast_arrays(np.asarray(i, np.float64), np.asarray(j, np.float64))
+    n = perlin3_slice(*_rotated(ii, jj, S), float(t_ms), dtype=np.float32)
+    n00, n10, n11, n01 = (n[k].reshape(ii.shape) for k in range(4))
+    return tile_blend(n00, n10, n11, n01, ii.astype(np.float32), jj.astype(np.float32),
+                      np.float32(S), np.float32(S))
 
 
 def normals_from_heights(H: np.ndarray) -> np.ndarray:

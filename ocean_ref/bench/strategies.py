@@ -1,0 +1,92 @@
+"""Benchmark of every wave strategy's per-frame update at 128² and 256² vertices.
+
+Per frame: ``advance(t, dt)`` + ``surface(x0, z0, t)`` on a fixed grid of rest points (a 400 m
+square, the scale of the projected mesh near the camera) with the default ``[waves]`` section
+(8 waves, 4 octaves, 256² normal map); for ``gerstner_perlin`` the CPU side the thesis runs each
+frame (``advance`` + ``normal_map``) is timed on its own, and its numpy vertex-shader twin
+(``surface``, needed for the Frame) separately.
+
+Figures are medians over frames and over rounds; the baseline, one ``np.sin`` over the same float32
+grid, is timed in every round next to the strategies, and each row gives its ratio to it, so runs
+on a busy or a different machine compare. Run with ``ocean-ref bench strategies`` (``--quick``:
+fewer rounds and frames).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from realtime.scene import Waves
+from realtime.waves import STRATEGIES, make_strategy
+
+DT = 1.0 / 60.0
+
+
+def _frames_ms(fn, frames: int) -> float:
+    """Median wall time (ms) of ``frames`` calls of ``fn(i)`` after one warm-up call."""
+    fn(0)
+    ts = []
+    for i in range(1, frames + 1):
+        t0 = time.perf_counter()
+        fn(i)
+        ts.append(time.perf_counter() - t0)
+    return float(np.median(ts) * 1e3)
+
+
+def _jobs(n: int):
+    """(row name, callable(i)) for an n x n grid."""
+    u = np.linspace(-200.0, 200.0, n, dtype=np.float32)
+    x0, z0 = (a.ravel().copy() for a in np.meshgrid(u, u))
+    jobs = [("baseline np.sin", lambda i: np.sin(x0))]
+    w = Waves()
+    for name in STRATEGIES:
+        s = make_strategy(name, w)
+        s.advance(0.0, DT)
+
+        def step(i, s=s):
+            t = 10.0 + i * DT
+            s.advance(t, DT)
+            s.surface(x0, z0, t)
+
+        jobs.append((name, step))
+        if s.gpu_displacement:
+            def cpu_side(i, s=s):
+                t = 20.0 + i * DT
+                s.advance(t, DT)
+                s.normal_map(t)
+
+            jobs.append((f"{name} CPU side (advance + normal map)", cpu_side))
+            jobs.append((f"{name} shader twin (surface)", lambda i, s=s: s.surface(x0, z0, 10.0 + i * DT)))
+    return jobs
+
+
+def main(quick: bool = False) -> dict:
+    """Run the benchmark, print a table, return ``{size: {row: {ms, ns_per_vertex, ratio}}}``."""
+    rounds, frames = (2, 8) if quick else (5, 30)
+    results: dict = {}
+    for n in (128, 256):
+        jobs = _jobs(n)
+        per = {name: [] for name, _ in jobs}
+        for _ in range(rounds):
+            for name, fn in jobs:  # interleaved: every round times the baseline next to the rows
+                per[name].append(_frames_ms(fn, frames))
+        base = float(np.median(per["baseline np.sin"]))
+        rows = {}
+        for name, vals in per.items():
+            ms = float(np.median(vals))
+            rows[name] = {"ms": ms, "ns_per_vertex": ms * 1e6 / (n * n), "ratio": ms / base,
+                          "rounds_ms": [float(v) for v in vals]}
+        results[f"{n}x{n}"] = rows
+    print(f"strategies: per-frame update, median of {rounds} rounds x {frames} frames "
+          f"(default [waves]: 8 waves, 4 octaves, 256^2 normal map)")
+    print(f"{'grid':>8} {'row':<48} {'ms/frame':>9} {'ns/vertex':>10} {'x baseline':>11}")
+    for size, rows in results.items():
+        for name, r in rows.items():
+            print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f}")
+    return results
+
+
+if __name__ == "__main__":
+    main()
