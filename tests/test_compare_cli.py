@@ -297,3 +297,22 @@ def test_bad_variance_and_all_nan(images):
     write_exr(images / "grey.exr", {"RGB": ref[..., :1].repeat(3, -1)})
     r = _run(images / "grey.exr", images / "ref.exr", "--out", images / "o3", "--json")
     assert json.loads(r.stdout)["metrics"]["mae"] > 0
+
+
+def test_failure_while_writing_leaves_no_partial_file(images, monkeypatch):
+    import realtime.exr as exr
+
+    real_replace = os.replace
+
+    def failing_replace(src, dst):
+        if str(dst).endswith("report.html"):
+            raise OSError(28, "No space left on device")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(exr.os, "replace", failing_replace)
+    out = images / "w"
+    r = _run(images / "close.exr", images / "ref.exr", "--out", out)
+    assert r.exit_code == 4 and "report.html: cannot write: No space left on device" in r.stderr
+    names = sorted(p.name for p in out.iterdir())
+    assert "report.html" not in names and "metrics.json" not in names  # metrics.json comes last
+    assert not [n for n in names if n.startswith(".")]  # the temporary file was removed
