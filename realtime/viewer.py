@@ -291,6 +291,7 @@ class Viewer:
             raise
         self.frames = 0
         self.fps = 0.0
+        self.split = np.zeros(3)  # summed seconds of (ocean.step, GL submit, swap) over the frames
         self._key_names = glfw_key_names()
         self._dragging = False
         self._cursor = tuple(glfw.get_cursor_pos(self.win))
@@ -394,8 +395,10 @@ class Viewer:
                 self.size = self.fb_size
                 self.ocean.size = self.size
             self.ocean.set_camera(c.camera(self.size))
+            t_a = time.perf_counter()
             frame = self.ocean.step(c.t)
             max_amp = float(frame.max_amp)
+            t_b = time.perf_counter()
             hdr = self._render(frame)
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, *self.fb_size)
@@ -408,7 +411,11 @@ class Viewer:
             if img is not None:
                 self.passes.set_hud(img)
             self.passes.draw_hud(self.fb_size)
+            t_c = time.perf_counter()
             glfw.swap_buffers(self.win)
+            # where the frame went: ocean.step (CPU), GL submission (uploads, draw calls, tone map,
+            # HUD), and the swap, which waits for the GL work (llvmpipe renders at the flush)
+            self.split += (t_b - t_a, t_c - t_b, time.perf_counter() - t_c)
             if c.screenshot:
                 c.screenshot = False
                 exr, png = self.write_screenshot(frame)
@@ -443,7 +450,9 @@ def run_viewer(scene, *, size=(640, 360), frames=None, screenshot_dir="screensho
         t0 = time.perf_counter()
         n = v.run(frames)
         wall = time.perf_counter() - t0
-        print(f"ocean-ref view: {n} frames in {wall:.2f} s ({n / max(wall, 1e-9):.1f} fps on average)",
+        ms = 1e3 * v.split / max(n, 1)
+        print(f"ocean-ref view: {n} frames in {wall:.2f} s ({n / max(wall, 1e-9):.1f} fps on average); "
+              f"per frame: ocean.step {ms[0]:.1f} ms, GL submit {ms[1]:.1f} ms, swap {ms[2]:.1f} ms",
               flush=True)
         return n
     finally:
