@@ -63,31 +63,46 @@ def worley_f1_f2(size: int, cells: int, rng: np.random.Generator) -> tuple[np.nd
     """
     jitter = rng.random((cells, cells, 2))  # (row, col, (x, z)) offsets inside each cell
     u = (np.arange(size) + 0.5) * (cells / size)  # texel centres in cell units (same for x and z)
-    near = np.floor(u).astype(np.intp)[:, None] + np.arange(-2, 3)[None, :]  # (size, 5) unwrapped cells
-    # features of the candidate cells (row a, column b) of texel (r, c): (r, c, a, b, 2), wrapped indices
-    J = jitter[(near % cells)[:, None, :, None], (near % cells)[None, :, None, :]]
-    fx = near[None, :, None, :] + J[..., 0] - u[None, :, None, None]
-    fz = near[:, None, :, None] + J[..., 1] - u[:, None, None, None]
-    d2 = (fx * fx + fz * fz).reshape(size, size, -1)
-    two = np.partition(d2, 1, axis=-1)[..., :2]
-    return np.sqrt(two[..., 0]), np.sqrt(two[..., 1])
+    own = np.floor(u).astype(np.intp)
+    f1 = np.full((size, size), np.inf)
+    f2 = np.full((size, size), np.inf)
+    for da in range(-2, 3):  # 25 candidate cells, each a whole-texture array operation
+        rows = own + da  # unwrapped candidate cell row per texel row
+        for db in range(-2, 3):
+            cols = own + db
+            J = jitter[np.ix_(rows % cells, cols % cells)]  # (size, size, 2)
+            dx = cols[None, :] + J[..., 0] - u[None, :]
+            dz = rows[:, None] + J[..., 1] - u[:, None]
+            d = dx * dx + dz * dz
+            # running two smallest: the new F2 is the middle of (F1, F2, d)
+            f2 = np.minimum(f2, np.maximum(f1, d))
+            f1 = np.minimum(f1, d)
+    return np.sqrt(f1), np.sqrt(f2)
 
 
 def tileable_fbm(size: int, period: float, octaves: int, persistence: float, z: float) -> np.ndarray:
-    """Octave sum of :func:`realtime.noise.tileable2d` on a ``size``² texel grid that tiles.
+    """Octave sum of tileable Perlin noise (spec eq. 4) on a ``size``² texel grid that tiles.
 
-    Octave i samples the tileable noise at frequency 2^i with period ``period * 2^i`` and weight p^i;
-    the sum is divided by the total weight so it stays in [-1, 1].
+    Octave i samples the tileable noise at frequency 2^i with period ``w = period * 2^i`` and weight
+    p^i; the sum is divided by the total weight so it stays in [-1, 1]. Each octave is
+    :func:`realtime.noise.tileable2d` (four shifted noise calls blended by
+    :func:`realtime.noise.tile_blend`) evaluated with the fixed-z fast path ``perlin3_slice``
+    (float32, equal to ``perlin3`` to ~1e-6).
     """
-    from .noise import tileable2d
+    from .noise import perlin3_slice, tile_blend
 
-    u = np.arange(size) * (period / size)
+    u = (np.arange(size) * (period / size)).astype(np.float32)
     X, Y = np.meshgrid(u, u, indexing="xy")
     total = np.zeros((size, size))
     weight = 0.0
     for i in range(octaves):  # a handful of octaves; each call is vectorised over all texels
-        f, a = 2.0 ** i, persistence ** i
-        total += a * tileable2d(X * f, Y * f, period * f, period * f, z, dtype=np.float32)
+        f, a = np.float32(2.0 ** i), persistence ** i
+        x, y, w = X * f, Y * f, np.float32(period) * f
+
+        def n(px, py):
+            return perlin3_slice(px, py, z)
+
+        total += a * tile_blend(n(x, y), n(x - w, y), n(x - w, y - w), n(x, y - w), x, y, w, w)
         weight += a
     return total / weight
 
