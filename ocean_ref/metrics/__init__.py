@@ -89,7 +89,12 @@ def _metric_function(name: str):
 
 
 METRICS = {name: _metric_function(name) for name in METRIC_NAMES}
-globals().update(METRICS)  # ocean_ref.metrics.mae(...), .psnr(...), ...
+# the registry's functions by name: ocean_ref.metrics.mae(test, ref), .psnr(...), ...
+mae, rmse, max_abs_error = METRICS["mae"], METRICS["rmse"], METRICS["max_abs_error"]
+relative_mse, psnr = METRICS["relative_mse"], METRICS["psnr"]
+ciede2000_mean, ciede2000_p95 = METRICS["ciede2000_mean"], METRICS["ciede2000_p95"]
+ciede2000_max, hdr_flip = METRICS["ciede2000_max"], METRICS["hdr_flip"]
+outside_noise_fraction, nonfinite_pixels = METRICS["outside_noise_fraction"], METRICS["nonfinite_pixels"]
 __all__ += list(METRIC_NAMES)
 
 
