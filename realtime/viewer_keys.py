@@ -196,12 +196,12 @@ def strategy_keys(names) -> dict[str, str]:
 
 def key_map_text(strategies) -> str:
     """The key map as plain text (what ``h`` prints)."""
-    lines = ["ocean-ref view: keys"]
+    lines = ["keys of the viewer:"]
     for k, n in strategy_keys(strategies).items():
         lines.append(f"  {k:<11} strategy {n}")
-    lines.append("  w a s d    move forward / left / back / right (shift: faster)")
-    lines.append("  q e        move down / up (height capped by camera.max_height, kept above the waves)")
-    lines.append("  mouse drag look around; arrow keys too")
+    lines.append(f"  {'w a s d':<11} move forward / left / back / right (shift: faster)")
+    lines.append(f"  {'q e':<11} move down / up (height capped by camera.max_height, kept above the waves)")
+    lines.append(f"  {'mouse drag':<11} look around; arrow keys too")
     for dn, up, label, _, _ in PARAM_KEYS:
         lines.append(f"  {dn} {up:<9} {label}")
     for k, (_, label) in ACTION_KEYS.items():
