@@ -61,6 +61,7 @@ def test_unknown_metric_lists_allowed():
 def test_registry_complete_and_dispatch_equals_function():
     t, r = _pair()
     assert set(M.METRICS) == set(M.METRIC_INFO)
+    assert all(getattr(M, n) is M.METRICS[n] for n in M.METRICS)
     assert M.compute("rmse", t, r) == M.METRICS["rmse"](t, r) == M.rmse(t, r)
     assert M.METRIC_INFO["psnr"].better == "higher" and M.METRIC_INFO["mae"].better == "lower"
 
