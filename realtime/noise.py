@@ -171,6 +171,16 @@ def _layer_table(layer: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
     return T, S
 
 
+@lru_cache(maxsize=2)
+def _layer_step(Z: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
+    """``T(Z+1) - T(Z)`` and ``S(Z+1)``: the z-lerp of a frame is then one multiply-add per entry."""
+    T0, _ = _layer_table(Z, dtype_str)
+    T1, S1 = _layer_table((Z + 1) & 255, dtype_str)  # layer 256 hashes like layer 0 (p repeats)
+    D = T1 - T0
+    D.flags.writeable = False
+    return D, S1
+
+
 @lru_cache(maxsize=4)
 def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     """(12, 65536) per-cell table of the z-folded corner functions for the plane z = const.
@@ -190,8 +200,9 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     if fz == 0.0:
         return T0  # w = fade(0) = 0 and the z offsets vanish
     w = float(fade(fz))
-    T1, S1 = _layer_table((Z + 1) & 255, dtype_str)  # layer 256 hashes like layer 0 (p repeats)
-    table = (1 - w) * T0 + w * T1
+    D, S1 = _layer_step(Z, dtype_str)
+    table = D * np.asarray(w, dtype_str)
+    table += T0  # (1 - w) T0 + w T1
     kz = (1 - w) * fz * S0 + w * (fz - 1) * S1  # the gz terms of C
     table[4:6] += kz[0:2]
     table[10:12] += kz[2:4]

@@ -24,15 +24,20 @@ from realtime.waves import STRATEGIES, make_strategy
 DT = 1.0 / 60.0
 
 
-def _frames_ms(fn, frames: int) -> float:
-    """Median wall time (ms) of ``frames`` calls of ``fn(i)`` after one warm-up call."""
+def _frames_ms(fn, frames: int) -> tuple[float, float]:
+    """Median wall and process-CPU time (ms) of ``frames`` calls of ``fn(i)`` after a warm-up call.
+
+    CPU time does not count the time slices other processes take, so on a shared machine it is the
+    steadier of the two (it still carries their cache and memory-bandwidth contention).
+    """
     fn(0)
-    ts = []
+    ts, cs = [], []
     for i in range(1, frames + 1):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         fn(i)
         ts.append(time.perf_counter() - t0)
-    return float(np.median(ts) * 1e3)
+        cs.append(time.process_time() - c0)
+    return float(np.median(ts) * 1e3), float(np.median(cs) * 1e3)
 
 
 def _jobs(n: int):
@@ -72,19 +77,24 @@ def main(quick: bool = False) -> dict:
         for _ in range(rounds):
             for name, fn in jobs:  # interleaved: every round times the baseline next to the rows
                 per[name].append(_frames_ms(fn, frames))
-        base = float(np.median(per["baseline np.sin"]))
+        base = float(np.median([w for w, _ in per["baseline np.sin"]]))
+        base_cpu = float(np.median([c for _, c in per["baseline np.sin"]]))
         rows = {}
         for name, vals in per.items():
-            ms = float(np.median(vals))
-            rows[name] = {"ms": ms, "ns_per_vertex": ms * 1e6 / (n * n), "ratio": ms / base,
-                          "rounds_ms": [float(v) for v in vals]}
+            ms = float(np.median([w for w, _ in vals]))
+            cpu = float(np.median([c for _, c in vals]))
+            rows[name] = {"ms": ms, "cpu_ms": cpu, "ns_per_vertex": ms * 1e6 / (n * n),
+                          "ratio": ms / base, "cpu_ratio": cpu / base_cpu if base_cpu > 0 else float("nan"),
+                          "rounds_ms": [float(w) for w, _ in vals]}
         results[f"{n}x{n}"] = rows
     print(f"strategies: per-frame update, median of {rounds} rounds x {frames} frames "
           f"(default [waves]: 8 waves, 4 octaves, 256^2 normal map)")
-    print(f"{'grid':>8} {'row':<48} {'ms/frame':>9} {'ns/vertex':>10} {'x baseline':>11}")
+    print(f"{'grid':>8} {'row':<48} {'ms/frame':>9} {'ns/vertex':>10} {'x baseline':>11} "
+          f"{'cpu ms':>8}")
     for size, rows in results.items():
         for name, r in rows.items():
-            print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f}")
+            print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f} "
+                  f"{r['cpu_ms']:8.3f}")
     return results
 
 
