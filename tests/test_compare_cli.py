@@ -270,6 +270,7 @@ def test_incidence_bands_from_capture_layers(tmp_path):
     P = np.stack([x, np.zeros_like(x), z], -1).astype(np.float32)
     N = np.broadcast_to(np.array([0.0, 1.0, 0.0], np.float32), P.shape).copy()
     dist = np.linalg.norm(P - eye, axis=-1).astype(np.float32)
+    P[0], N[0], dist[0] = 0.0, 0.0, 0.0  # the first row misses the water (sky): in no band
     ref = np.full(P.shape, 0.3, np.float32)
     write_exr(tmp_path / "ref.exr", {"RGB": ref, "P": P, "N": N, "distance": dist})
     write_exr(tmp_path / "t.exr", {"RGB": ref + np.float32(0.01)})
@@ -277,11 +278,12 @@ def test_incidence_bands_from_capture_layers(tmp_path):
              "--tolerance", "ciede2000_mean=5")
     assert r.exit_code == 0, r.output
     rec = json.loads((tmp_path / "o" / "metrics.json").read_text())
-    ang = np.degrees(np.arccos(10.0 / dist))  # flat water: cos theta = eye height / distance
+    ang = np.degrees(np.arccos(10.0 / dist[1:]))  # flat water: cos theta = eye height / distance
     for row in (b for b in rec["bands"] if b["quantity"] == "incidence_deg"):
         hi_ok = ang <= row["hi"] if row["hi"] == 90.0 else ang < row["hi"]
         assert row["pixels"] == int(((ang >= row["lo"]) & hi_ok).sum())
-    assert sum(b["pixels"] for b in rec["bands"] if b["quantity"] == "incidence_deg") == P.size // 3
+    for q in ("incidence_deg", "distance_m"):
+        assert sum(b["pixels"] for b in rec["bands"] if b["quantity"] == q) == 11 * 16
 
 
 def test_bad_variance_and_all_nan(images):

@@ -168,6 +168,9 @@ def band_quantities(a: ExrImage, b: ExrImage) -> tuple[dict, np.ndarray | None, 
             q["incidence_deg"] = (incidence_angle_deg(L["N"], L["P"], eye), INCIDENCE_EDGES)
         if q:
             mask = (np.asarray(L["mask"]) > 0.5) if "mask" in L else None
+            if "distance_m" in q:  # misses (sky) hold distance 0: in no band
+                hit = q["distance_m"][0] > 0
+                mask = hit if mask is None else (mask & hit)
             return q, mask, notes
     notes.append("no distance / angle layers (ocean-ref capture's distance, P, N and the camera eye in the "
                  "metadata): no per-band table")
@@ -192,10 +195,6 @@ def compare_exr_files(test_path: str | Path, ref_path: str | Path, out_dir: str 
     a, b = read_exr(tp), read_exr(rp)
     t, r = check_compatible(a, tp, b, rp)
     var = _variance(b, r.shape)
-    # Fail on an unwritable folder before the work, and leave nothing behind there.
-    atomic_write_bytes(out / ".write-test", b"")
-    (out / ".write-test").unlink()
-
     diagnostics = [s for s in (describe_nonfinite(t, f"test {tp}"), describe_nonfinite(r, f"reference {rp}"))
                    if s]
     neg = {k: int((x < 0).any(-1).sum()) for k, x in (("test", t), ("reference", r))}
@@ -211,6 +210,9 @@ def compare_exr_files(test_path: str | Path, ref_path: str | Path, out_dir: str 
         pair = PairErrors(t, r, var, nan_policy="omit", flip_exposure=flip_exposure)
     except MetricError as e:  # only the variance layer can be wrong here: name its file
         raise MetricError(f"{rp}: {e}") from None
+    # Fail on an unwritable folder before the work, and leave nothing behind there.
+    atomic_write_bytes(out / ".write-test", b"")
+    (out / ".write-test").unlink()
     names = applicable(3, var is not None)
     metrics = {n: pair.metric(n, empty="none") for n in names}
     quantities, water, band_notes = band_quantities(a, b)
