@@ -5,7 +5,7 @@ Each of the ``wave_count`` waves holds a current and a target amplitude and a de
 
 1. a living wave whose death time has passed starts fading out;
 2. a fading wave loses one *fade step* ``target * dt / fade_time`` per frame;
-3. when its amplitude would fall below 0 it is re-drawn with new random parameters (amplitude 0
+3. when its amplitude reaches or falls below 0 it is re-drawn with new random parameters (amplitude 0
    that frame) and then gains one fade step of its new target per frame until it reaches it; its
    new death time is then drawn.
 
@@ -169,9 +169,9 @@ class WaveLifeCycle:
         return WaveSet(k=k, amplitude=self.amplitude.copy(), phase=self.phase.copy(), omega=om,
                        direction=self.direction, speed=om / k)
 
-    def fade_step(self) -> np.ndarray:
-        """Per-wave amplitude change per frame of the scene's ``dt``: ``target * dt / fade_time``."""
-        return self.target * self._dt / self.cfg.fade_time
+    def fade_step(self, dt: float) -> np.ndarray:
+        """Per-wave amplitude change of a frame of length ``dt``: ``target * dt / fade_time``."""
+        return self.target * dt / self.cfg.fade_time
 
     # ------------------------------------------------------------------ the per-frame update
     def advance(self, t: float, dt: float) -> None:
@@ -182,16 +182,15 @@ class WaveLifeCycle:
         if not self.started:
             self.death += t  # anchor the life cycle at the application's clock
             self.started = True
-        self._dt = dt
         self.t = t
         self.frames += 1
         # 1. death times reached -> start fading out
         self.state[(self.state == ALIVE) & (t >= self.death)] = FADING_OUT
-        step = self.target * dt / self.cfg.fade_time
-        # 2. fade out; below zero -> re-draw (amplitude 0 this frame), then fade in
+        step = self.fade_step(dt)
+        # 2. fade out; at or below zero -> re-draw (amplitude 0 this frame), then fade in
         out = np.flatnonzero(self.state == FADING_OUT)
         self.amp[out] -= step[out]
-        redrawn = out[self.amp[out] < 0]
+        redrawn = out[self.amp[out] <= 0]
         for i in redrawn:  # few waves per frame; the draw order must stay deterministic
             self._draw(int(i))
             self.amp[i] = 0.0
@@ -199,13 +198,10 @@ class WaveLifeCycle:
         fin = np.flatnonzero(self.state == FADING_IN)
         fin = np.setdiff1d(fin, redrawn, assume_unique=True)
         if fin.size:
-            new_step = self.target[fin] * dt / self.cfg.fade_time
-            self.amp[fin] += new_step
+            self.amp[fin] += self.fade_step(dt)[fin]
             done = fin[self.amp[fin] >= self.target[fin]]
             self.amp[done] = self.target[done]
             self.state[done] = ALIVE
             self.death[done] = t + self.life[done]
         if redrawn.size:
             self._update_scale()
-
-    _dt = 1.0 / 60.0
