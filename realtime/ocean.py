@@ -94,6 +94,7 @@ class Ocean:
         self.size = size
         self.time = 0.0
         self._advanced = False  # has the strategy run its first life-cycle step at self.time?
+        self._own_environment = environment is None
         self.environment = environment if environment is not None else load_environment(scene)
         self.foam_texture = foam_texture(seed=int(scene.waves.seed))
         self.mesh = MeshData(int(scene.mesh.resolution))
@@ -104,6 +105,17 @@ class Ocean:
     def scene_camera(self) -> CameraState:
         """The scene's camera at this ocean's image size."""
         return CameraState.from_scene(self.scene.camera, size=self.size)
+
+    def _follow_scene(self) -> None:
+        """Keep the derived state in step with ``self.scene``, which the viewer may replace any frame:
+        a new mesh resolution gets a new grid, a new sky file / rotation / scale a (cached) reload, a
+        new seed its foam texture. The strategy is the caller's (:meth:`set_strategy`)."""
+        sc = self.scene
+        if int(sc.mesh.resolution) != self.mesh.resolution:
+            self.mesh = MeshData(int(sc.mesh.resolution))
+        if self._own_environment:
+            self.environment = load_environment(sc)
+        self.foam_texture = foam_texture(seed=int(sc.waves.seed))
 
     def set_camera(self, camera: CameraState) -> None:
         """Move the camera (the viewer does this every frame); the height cap applies in :meth:`frame`."""
@@ -140,6 +152,7 @@ class Ocean:
         ``far = projector.far``; place the mesh for the strategy's ``max_amp`` and
         ``horizontal_offset``; displace the rest grid with the strategy's ``surface``; fill the Frame.
         """
+        self._follow_scene()
         sc = self.scene
         cam = self.camera.capped(float(sc.camera.max_height))
         proj = cam.with_(far=float(sc.projector.far))

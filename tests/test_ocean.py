@@ -442,3 +442,26 @@ def test_with_scene_keeps_the_geometry_and_rescales_uvs_for_a_new_foam_tile():
     h = f.with_scene(f.scene.with_values(shading__foam_tile=2.5))
     assert h.positions is f.positions and not h.grid_uvs.flags.writeable
     np.testing.assert_allclose(h.uvs, f.rest_positions[:, [0, 2]] / 2.5, rtol=1e-5, atol=1e-4)
+
+
+def test_ocean_follows_a_replaced_scene():
+    sc = load_scene(ROOT / "scenes" / "sines.toml", ["mesh.resolution=12"])
+    oc = Ocean(sc, "sines")
+    f0 = oc.step(0.0)
+    assert f0.grid_shape == (12, 12)
+    oc.scene = sc.with_values(mesh__resolution=20, waves__seed=9, environment__rotation=90.0)
+    f1 = oc.step(1 / 60)
+    assert f1.grid_shape == (20, 20) and f1.positions.shape == (400, 3)
+    assert f1.environment.rotation == 90.0 and f0.environment.rotation == 0.0
+    assert f1.foam_texture.tobytes() != f0.foam_texture.tobytes()
+    np.testing.assert_allclose(f1.uvs, f1.rest_positions[:, [0, 2]] / sc.shading.foam_tile, rtol=1e-5,
+                               atol=1e-4)
+
+
+
+def test_strategy_notes_reach_the_frame():
+    sc = load_scene(ROOT / "scenes" / "gerstner.toml", ["mesh.resolution=8"])
+    oc = Ocean(sc, "gerstner")
+    f = oc.step(0.0)
+    assert oc.strategy.notes and set(oc.strategy.notes) <= set(f.notes)
+    assert any("steepness" in n for n in f.notes)
