@@ -19,7 +19,8 @@ References
 ----------
 K. Perlin, "Improving Noise", ACM Trans. Graph. 21(3) (SIGGRAPH 2002), 681-682;
 reference code https://mrl.cs.nyu.edu/~perlin/noise/.
-H. Elias / thesis eq. 4 (tileable noise), see docs: oceanapp-spec.md §2.5.
+OceanApp thesis §3.1 eq. 4 (tileable noise from four shifted calls; the thesis cites its ref. [13]),
+restored in docs: oceanapp-spec.md §2.5.
 """
 
 from __future__ import annotations
@@ -328,7 +329,7 @@ def tileable2d(x, y, w: float, h: float, z: float = 0.0, dtype=np.float64) -> np
 
     References
     ----------
-    H. Elias, "Perlin Noise" (tileable noise by blending four shifted copies); thesis eq. 4.
+    OceanApp thesis §3.1, eq. 4 (blend of four shifted noise calls); spec §2.5.
     """
     x = np.asarray(x, dtype)
     y = np.asarray(y, dtype)

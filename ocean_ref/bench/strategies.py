@@ -1,10 +1,10 @@
 """Benchmark of every wave strategy's per-frame update at 128² and 256² vertices.
 
-Per frame: ``advance(t, dt)`` + ``surface(x0, z0, t)`` on a fixed grid of rest points (a 400 m
-square, the scale of the projected mesh near the camera) with the default ``[waves]`` section
-(8 waves, 4 octaves, 256² normal map); for ``gerstner_perlin`` the CPU side the thesis runs each
-frame (``advance`` + ``normal_map``) is timed on its own, and its numpy vertex-shader twin
-(``surface``, needed for the Frame) separately.
+Per frame: ``advance(t, dt)`` + ``surface(x0, z0, t)`` + ``normal_map(t)`` on a fixed grid of rest
+points (a 400 m square, the scale of the projected mesh near the camera) with the default
+``[waves]`` section (8 waves, 4 octaves, 256² normal map). For ``gerstner_perlin`` two more rows
+split it: the CPU side the thesis runs each frame (``advance`` + ``normal_map``, independent of the
+grid size) and the numpy vertex-shader twin (``surface``, needed for the Frame).
 
 Figures are medians over frames and over rounds; the baseline, one ``np.sin`` over the same float32
 grid, is timed in every round next to the strategies, and each row gives its ratio to it, so runs
@@ -54,6 +54,7 @@ def _jobs(n: int):
             t = 10.0 + i * DT
             s.advance(t, DT)
             s.surface(x0, z0, t)
+            s.normal_map(t)  # None at once for all but gerstner_perlin
 
         jobs.append((name, step))
         if s.gpu_displacement:
