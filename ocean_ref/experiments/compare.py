@@ -158,6 +158,14 @@ def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErr
         c.bands = M.band_table(pair, bands, mask=band_mask)
     if var is not None and c.mask.any():
         c.noise_sigma = float(np.mean(np.sqrt(var[c.mask])))
+        # E[(t - r)^2] = e^2 + var per pixel and channel: the mean squared error less the mean variance
+        # estimates the error of the term itself, free of the reference noise; the mean signed error
+        # (bias) averages the noise out (its standard error is sqrt(sum var) / n)
+        d = np.asarray(c.test, np.float64)[c.mask] - np.asarray(c.reference, np.float64)[c.mask]
+        v = var[c.mask]
+        c.metrics["rmse_noise_corrected"] = float(np.sqrt(max(np.mean(d * d) - np.mean(v), 0.0)))
+        c.metrics["mean_signed_error"] = float(np.mean(d))
+        c.metrics["mean_signed_error_stderr"] = float(np.sqrt(np.sum(v)) / v.size)
     return pair
 
 

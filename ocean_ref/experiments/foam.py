@@ -60,6 +60,10 @@ def run(r: Renders) -> ExperimentResult:
         f"{100 * numbers['coverage_folding_mask']:.2f} %; overlap IoU {numbers['iou_masks']:.3f} "
         f"(coverage-matched {numbers['iou_at_monahan_coverage']:.3f}).",
     ]
+    if numbers["coverage_folding_mask"] < 0.1 * W:
+        notes.append("The folding mask covers far less than the Monahan fraction: the waves of this scene "
+                     "are too gentle to fold, so the overlaps compare the heuristic with an (almost) empty "
+                     "physical mask.")
     if u10 > wc.MONAHAN_FIT_RANGE[1]:
         notes.append(f"U10 = {u10:g} m/s lies above the wind speeds the law was fitted to (<= 20 m/s).")
     return ExperimentResult(

@@ -6,8 +6,9 @@ transmittance equals ``exp2(-d rho)``) lit by the same sky and sun (volpath). Th
 real-time fog to the un-fogged physical render, ``mix(fog_colour, L, fogFactor)`` with the fog factor
 the real-time renderer computed per pixel, so only the fog model differs. Metrics count water pixels
 only (the thesis fogs the water, not the skybox). The fog colour and density that would fit the
-medium best come from :func:`ocean_ref.analysis.fog.fit_exp2_fog` (least squares over water pixels,
-weighted by the inverse noise variance).
+medium best come from :func:`ocean_ref.analysis.fog.fit_exp2_fog`, least squares over the water
+pixels averaged in bins of distance (the fog factor depends on distance alone, and the averages are
+free of most of the path tracer's noise).
 """
 
 from __future__ import annotations
@@ -17,6 +18,34 @@ import numpy as np
 from ..analysis.fog import apply_exp2_fog, fit_exp2_fog
 from . import plots
 from .base import BASE, Comparison, ExperimentResult, Figure, Renders, water_mask, with_base
+
+FIT_BINS = 64
+FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho]
+
+
+def _fit_binned(L0, Lobs, d, water, given):
+    """Fit on distance-binned means: the fog factor depends on d alone, so within a narrow bin
+    mean(L_obs) = c (1 - f) + f mean(L_0), and averaging removes the path tracer's per-pixel noise
+    (bright glint samples would otherwise decide a per-pixel least-squares fit). Quantile bins, weights
+    = pixel counts."""
+    dw = d[water]
+    rho = given[1]
+    # a search around the scene's density: a fog too weak to see in this view otherwise drifts to
+    # rho -> 0 with an unbounded colour (the product c (1 - f) is all the data determine)
+    rng = (rho / FIT_RANGE, rho * FIT_RANGE) if rho > 0 else (1e-7, 10.0)
+    if dw.size < 2 * FIT_BINS:
+        return fit_exp2_fog(L0, Lobs, d, mask=water, given=given, density_range=rng)
+    edges = np.unique(np.quantile(dw, np.linspace(0.0, 1.0, FIT_BINS + 1)))
+    idx = np.clip(np.searchsorted(edges, dw, side="right") - 1, 0, edges.size - 2)
+    cnt = np.bincount(idx, minlength=edges.size - 1).astype(np.float64)
+    keep = cnt > 0
+
+    def means(a):
+        return np.bincount(idx, weights=a, minlength=edges.size - 1)[keep] / cnt[keep]
+
+    Lb = np.stack([means(L0[water][:, k]) for k in range(3)], -1)
+    Ob = np.stack([means(Lobs[water][:, k]) for k in range(3)], -1)
+    return fit_exp2_fog(Lb, Ob, means(dw), weights=cnt[keep], given=given, density_range=rng)
 
 
 def run(r: Renders) -> ExperimentResult:
@@ -32,11 +61,10 @@ def run(r: Renders) -> ExperimentResult:
     var = np.asarray(clear.variance, np.float64) * f * f + np.asarray(fogged.variance, np.float64)
     d = np.asarray(clear.layers["distance"], np.float64)
 
-    wts = 1.0 / (np.mean(np.asarray(clear.variance) + np.asarray(fogged.variance), -1) + 1e-8)
-    fit = fit_exp2_fog(L0, fogged.rgb, d, mask=water, weights=wts, given=(tuple(c), rho))
+    fit = _fit_binned(L0, np.asarray(fogged.rgb, np.float64), d, water, (tuple(c), rho))
     fitted = np.where(water[..., None], apply_exp2_fog(L0, d, fit.colour, fit.density), L0)
     comps = [
-        Comparison(f"exp2 fog (colour {tuple(round(x, 3) for x in c)}, density {rho:g}) vs medium",
+        Comparison(f"exp2 fog (colour ({', '.join(f'{x:.3g}' for x in c)}), density {rho:g}) vs medium",
                    test, fogged.rgb, var, water),
         Comparison(f"best-fit exp2 fog (density {fit.density:.3g}) vs medium", fitted, fogged.rgb,
                    np.asarray(fogged.variance, np.float64), water),
@@ -57,10 +85,15 @@ def run(r: Renders) -> ExperimentResult:
                "sigma_t_per_m": rho * float(np.log(2.0)),
                "max_water_distance_m": float(dw.max()) if dw.size else None}
     notes = [f"Best fit: colour ({', '.join(f'{x:.3f}' for x in fit.colour)}), density {fit.density:.3g} "
-             f"per m (RMS {fit.rms:.4f}; the scene's fog: RMS {fit.rms_given:.4f}).",
+             f"per m (RMS of the distance-binned means {fit.rms:.4f}; the scene's fog: {fit.rms_given:.4f}).",
              "Water pixels only: the real-time fog leaves the skybox clear."]
-    if not fit.identifiable:
-        notes.append("The view is too short for the fog to be seen: the fitted colour is not determined.")
+    lo_hi = (rho / FIT_RANGE, rho * FIT_RANGE)
+    at_bound = rho > 0 and min(abs(np.log(fit.density / b)) for b in lo_hi) < 1e-3
+    numbers["fit_density_at_search_bound"] = bool(at_bound)
+    if not fit.identifiable or at_bound:
+        notes.append("The fog is too weak in this view (fog factor near 1) for its colour and density to be "
+                     "determined separately: the fit sits at the edge of its search range; only the product "
+                     "c (1 - f) is measured.")
     return ExperimentResult(
         name="fog", isolates="fog: exp2 toward a constant colour vs a participating medium",
         test_label="physical twin without fog + the real-time exp2 fog",

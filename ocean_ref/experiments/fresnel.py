@@ -32,22 +32,30 @@ def run(r: Renders) -> ExperimentResult:
     mu = np.cos(np.radians(theta[water]))
     edges, counts = fa.angle_histogram(mu, 1.0)
     fit_view = fa.fit_power_exponent(mu, weighting="view", n=n, p_scene=p_scene)
+    # image-optimal p: the error of a pixel is (F_p - F)(L_r - C) with L_r - C = (L_ref - C) / F from the
+    # exact reference L_ref = F L_r + (1 - F) C, so weighting each pixel by |L_r - C|^2 makes the fit
+    # minimise the squared radiance error of the term itself
+    C = np.asarray(sc.water.deep_colour, np.float64)
+    F_ref = np.asarray(ref.layers["fresnel"], np.float64)[water]
+    w_img = np.sum(((np.asarray(ref.rgb, np.float64)[water] - C) / np.maximum(F_ref, 1e-6)[:, None]) ** 2, -1)
+    fit_img = fa.fit_power_exponent(mu, w_img, weighting="view", n=n, p_scene=p_scene)
     fit_solid = fa.fit_power_exponent(weighting="solid_angle", n=n, p_scene=p_scene)
     fit_cos = fa.fit_power_exponent(weighting="cosine", n=n, p_scene=p_scene)
 
     g_best = r.realtime(**with_base(shading__fresnel="power",
-                                    shading__fresnel_power=round(fit_view.p_best, 4)))
+                                    shading__fresnel_power=round(fit_img.p_best, 4)))
     comps = [
         Comparison(f"power p={p_scene:g} vs exact", g_pow.rgb, ref.rgb, None, water),
         Comparison("Schlick vs exact", g_sch.rgb, ref.rgb, None, water),
-        Comparison(f"power p={fit_view.p_best:.2f} (best for this view) vs exact", g_best.rgb, ref.rgb, None,
-                   water),
+        Comparison(f"power p={round(fit_img.p_best, 4):.4g} (image-optimal for this view) vs exact",
+                   g_best.rgb, ref.rgb, None, water),
     ]
     png = plots.fresnel_curves(n, p_scene, fit_view.p_best, fit_solid.p_best, edges, counts)
     numbers = {
         "ior": n,
         "p_scene": p_scene,
         "fit_view": fit_view.to_dict(),
+        "fit_view_radiance_weighted": fit_img.to_dict(),
         "fit_hemisphere_solid_angle": fit_solid.to_dict(),
         "fit_hemisphere_cosine": fit_cos.to_dict(),
         "angle_histogram": {"edges_deg": edges.tolist(), "counts": counts.astype(int).tolist()},
@@ -57,8 +65,10 @@ def run(r: Renders) -> ExperimentResult:
     notes = [
         "Hemisphere fits: 'solid_angle' weights every direction of the hemisphere equally "
         "(d omega = d mu d phi, w(mu) = 1); 'cosine' weights by the projected solid angle (w(mu) = 2 mu).",
-        f"Best p for this view {fit_view.p_best:.3f} (RMS residual of F {fit_view.rms_best:.4f}); "
+        f"Best p for this view's angles {fit_view.p_best:.3f} (RMS residual of F {fit_view.rms_best:.4f}); "
         f"scene p = {p_scene:g} has RMS {fit_view.rms_scene:.4f}, Schlick {fit_view.rms_schlick:.4f}.",
+        f"Weighting each pixel by |L_reflected - C|^2 (the radiance the term scales) gives the image-optimal "
+        f"p = {fit_img.p_best:.3f}; the third comparison renders it.",
         f"Over the hemisphere (uniform in solid angle) the best p is {fit_solid.p_best:.3f} (RMS "
         f"{fit_solid.rms_best:.4f}); cosine-weighted {fit_cos.p_best:.3f} (RMS {fit_cos.rms_best:.4f}). "
         "No power term reaches F0 = 0.02 at normal incidence, so part of the residual is irreducible.",

@@ -46,10 +46,13 @@ def build_report(metrics: dict, results, renders, g, ref, overall, overall_pair)
         e = metrics["experiments"][res.name]
         rows = [[c["label"], c["metrics"].get("mae"), c["metrics"].get("rmse"), c["metrics"].get("psnr"),
                  c["metrics"].get("ciede2000_mean"), c["metrics"].get("ciede2000_p95"),
-                 c["metrics"].get("hdr_flip"), c["metrics"].get("outside_noise_fraction"), c["noise_sigma"]]
+                 c["metrics"].get("hdr_flip"), c["metrics"].get("outside_noise_fraction"), c["noise_sigma"],
+                 c["metrics"].get("rmse_noise_corrected")]
                 for c in e["comparisons"]]
         tables = [Table(["comparison", "MAE", "RMSE", "PSNR dB", "CIEDE2000 mean", "CIEDE2000 p95",
-                         "HDR-FLIP", "outside noise", "noise sigma"], rows, "each comparison, over "
+                         "HDR-FLIP", "outside noise", "noise sigma", "RMSE less noise"], rows,
+                        "each comparison (noise sigma: mean std of the reference per pixel; RMSE less noise: "
+                        "sqrt(MSE - mean variance), the error of the term itself), over "
                         f"{e['comparisons'][0]['pixels']} pixels")]
         bands = e["comparisons"][0]["bands"]
         if bands:
@@ -77,6 +80,7 @@ def _numbers_tables(name: str, numbers: dict) -> list[Table]:
     if name == "fresnel":
         rows = []
         for key, label in (("fit_view", "this view (pixel histogram)"),
+                           ("fit_view_radiance_weighted", "this view, weighted by |L_r - C|^2 (image error)"),
                            ("fit_hemisphere_solid_angle", "hemisphere, uniform in solid angle"),
                            ("fit_hemisphere_cosine", "hemisphere, cosine-weighted")):
             f = numbers[key]

@@ -1,0 +1,133 @@
+"""The judge's experiments and ``run_compare`` (scene mode of ``ocean-ref compare``), on small renders."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ocean_ref.analysis import fresnel as fa
+from ocean_ref.analysis import whitecap as wc
+from ocean_ref.errors import UsageError
+from ocean_ref.experiments import parse_experiments, parse_size, run_compare
+from realtime.errors import ImageIOError
+from realtime.exr import read_exr
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SCENE = ROOT / "scenes" / "gerstner_perlin.toml"
+SIZE = (160, 90)
+
+
+def test_parse_experiments_and_size():
+    assert parse_experiments("all") == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+    assert parse_experiments("fog,fresnel") == ["control", "fresnel", "fog"]  # control first, fixed order
+    assert parse_experiments(["foam"]) == ["control", "foam"]
+    with pytest.raises(UsageError, match="unknown experiment 'glare'.*allowed: all, control"):
+        parse_experiments("fresnel,glare")
+    assert parse_size("320x180") == (320, 180)
+    assert parse_size(None) is None
+    for bad in ("320", "0x10", "10x99999", "axb"):
+        with pytest.raises(UsageError):
+            parse_size(bad)
+
+
+def test_bad_inputs_fail_before_rendering(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ImageIOError, match="not writable"):
+        run_compare(DEFAULT_SCENE, out_dir=blocker / "out", size=SIZE, experiments="control", progress=False)
+    with pytest.raises(UsageError):
+        run_compare(DEFAULT_SCENE, out_dir=tmp_path / "o", experiments="nope", progress=False)
+    with pytest.raises(UsageError):
+        run_compare(DEFAULT_SCENE, out_dir=tmp_path / "o", spp=0, progress=False)
+    assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+@pytest.fixture(scope="module")
+def fresnel_foam_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    res = run_compare(DEFAULT_SCENE, out_dir=out, spp=4, size=SIZE, experiments="fresnel,foam",
+                      progress=False)
+    return res, out
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_control_is_zero_on_the_default_scene(fresnel_foam_run):
+    res, out = fresnel_foam_run
+    ctrl = res.metrics["experiments"]["control"]
+    m = ctrl["comparisons"][0]["metrics"]
+    assert m["mae"] < 1e-3 and res.trustworthy and res.metrics["trustworthy"]
+    assert ctrl["numbers"]["coverage_disagreement_fraction"] < 0.01
+    # the control is reported first, in the JSON and in the report
+    assert list(res.metrics["experiments"])[0] == "control"
+    md = (out / "report.md").read_text()
+    assert md.index("control") < md.index("fresnel")
+    assert "can be trusted" in md
+    for f in ("realtime.exr", "reference.exr", "error.exr", "metrics.json", "report.html", "report.md",
+              "experiment_control.exr", "experiment_fresnel.exr", "experiment_foam.exr", "realtime.png"):
+        assert (out / f).is_file(), f
+    err = read_exr(out / "error.exr").layers
+    assert {"absolute", "relative", "ciede2000", "flip", "zscore"} <= set(err)
+    ref = read_exr(out / "reference.exr")
+    assert "variance" in ref.layers and ref.metadata["scene"] == "gerstner_perlin"
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_compare_is_deterministic(fresnel_foam_run, tmp_path):
+    res, out = fresnel_foam_run
+    again = run_compare(DEFAULT_SCENE, out_dir=tmp_path, spp=4, size=SIZE, experiments="fresnel,foam",
+                        progress=False, write_report=False)
+    assert (tmp_path / "metrics.json").read_bytes() == (out / "metrics.json").read_bytes()
+    assert again.metrics == res.metrics
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_fresnel_error_is_the_term_alone(fresnel_foam_run):
+    """Per pixel, test - reference = (F_power - F_exact)(L_r - C) with L_r - C = (L_ref - C) / F_exact."""
+    res, out = fresnel_foam_run
+    sc_C = np.array([0.32, 0.39, 0.56])
+    e = read_exr(out / "experiment_fresnel.exr").layers
+    F_p, F_e = e["F_power"], e["F_exact"]
+    water = e["incidence_deg"] > 0
+    predicted = (F_p - F_e)[..., None] * (e["reference"] - sc_C) / np.maximum(F_e, 1e-6)[..., None]
+    actual = e["RGB"] - e["reference"]
+    rel = np.abs(actual - predicted)[water] / (1.0 + np.abs(e["reference"][water]))
+    assert np.median(rel) < 1e-4 and np.mean(rel) < 2e-3
+
+    nums = res.metrics["experiments"]["fresnel"]["numbers"]
+    # the view fit, recomputed independently from the stored angles by a brute-force scan
+    theta = np.radians(e["incidence_deg"][water].astype(np.float64))
+    mu = np.cos(theta)
+    ps = np.arange(1.0, 12.0, 0.002)
+    Fe = fa.fresnel_exact(mu, 1.333)
+    errs = [np.mean(((1 - mu) ** p - Fe) ** 2) for p in ps]
+    assert nums["fit_view"]["p_best"] == pytest.approx(ps[int(np.argmin(errs))], abs=3e-3)
+    # the image-optimal exponent renders with a smaller squared error than the scene's p = 5
+    comps = res.metrics["experiments"]["fresnel"]["comparisons"]
+    assert comps[2]["metrics"]["rmse"] <= comps[0]["metrics"]["rmse"]
+    hemi = fa.fit_power_exponent(weighting="solid_angle")
+    assert nums["fit_hemisphere_solid_angle"]["p_best"] == pytest.approx(hemi.p_best, rel=1e-6)
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_foam_numbers(fresnel_foam_run):
+    res, out = fresnel_foam_run
+    nums = res.metrics["experiments"]["foam"]["numbers"]
+    assert nums["wind_speed_u10"] == 8.0
+    assert nums["monahan_coverage"] == pytest.approx(3.84e-6 * 8.0 ** 3.41, rel=1e-6)
+    e = read_exr(out / "experiment_foam.exr").layers
+    w_h, w_f = e["foam_heuristic"].astype(np.float64), e["foam_folding"].astype(np.float64)
+    water = read_exr(out / "realtime.exr").layers["mask"] > 0.5
+    assert nums["coverage_heuristic_weight"] == pytest.approx(wc.coverage(w_h, water), rel=1e-5)
+    assert nums["iou_masks"] == pytest.approx(wc.iou(w_h >= 0.5, w_f >= 0.5, water), abs=1e-9)
+    # the heuristic foams every tilted normal: its weight is 1 - N.y of the (bumped) normal, > 0 on water
+    assert 0.0 < nums["coverage_heuristic_weight"] < 0.5
+    assert 0.0 <= nums["coverage_folding_weight"] <= 1.0
+    js = json.loads((out / "metrics.json").read_text())
+    assert js["experiments"]["foam"]["numbers"] == nums
