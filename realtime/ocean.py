@@ -12,6 +12,7 @@ advances a fresh ocean from 0 to ``t`` in steps of ``scene.time.dt``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import lru_cache
 
@@ -23,7 +24,7 @@ from .errors import OceanError
 from .foam import foam_texture
 from .frame import Frame, freeze
 from .mesh import MeshData, grid_indices
-from .waves.base import WaveStrategy
+from .waves.base import WaveSet, WaveStrategy
 
 UP = np.array([0.0, 1.0, 0.0])
 
@@ -164,7 +165,7 @@ class Ocean:
         visible = self.mesh.update_mesh_position(proj, max_amp, offset)
         normal_map = s.normal_map(self.time)
         common = dict(scene=sc, time=self.time, strategy=s.name, camera=cam, projector=proj,
-                      environment=self.environment, waves=s.wave_set(),
+                      environment=self.environment, waves=_frozen_waves(s.wave_set()),
                       normal_map=None if normal_map is None else freeze(normal_map),
                       foam_texture=self.foam_texture, max_amp=max_amp, offset=offset)
         if not visible:
@@ -179,7 +180,7 @@ class Ocean:
         x0, z0 = m.x.ravel(), m.z.ravel()
         rest = np.stack([x0, np.zeros_like(x0), z0], axis=-1)
         surf = s.surface(x0, z0, self.time)
-        _check_finite(surf, s.name, self.time)
+        _check_surface(surf, s.name, self.time, len(x0))
         N = np.asarray(surf.normals, np.float64)
         length = np.sqrt(np.einsum("ij,ij->i", N, N))
         if not np.all(length > 0.0):
@@ -196,7 +197,6 @@ class Ocean:
                      jacobian=freeze(surf.jacobian), tex_coord_multi=m.tex_coord_multi,
                      uv_offset=(x_min / tile, z_min / tile), notes=tuple(notes), **common)
 
-
     def _grid_uvs(self, tile: float) -> np.ndarray:
         """(col, row) * initial_step / tile: fixed once the mesh has its initial step, so cached."""
         key = (self.mesh.resolution, self.mesh.initial_step, tile)
@@ -206,9 +206,21 @@ class Ocean:
         return self._uv
 
 
-def _check_finite(surf, name: str, t: float) -> None:
+def _frozen_waves(w: WaveSet | None) -> WaveSet | None:
+    """A read-only copy: the strategy re-draws its waves in place, the Frame must not change with it."""
+    if w is None:
+        return None
+    return WaveSet(**{f.name: freeze(getattr(w, f.name), np.asarray(getattr(w, f.name)).dtype)
+                      for f in dataclasses.fields(w)})
+
+
+def _check_surface(surf, name: str, t: float, n: int) -> None:
+    """A strategy's Surface must hold n finite entries per field (else a typed error, not a bad Frame)."""
     for field in ("positions", "normals", "tangents", "binormals", "jacobian"):
         a = np.asarray(getattr(surf, field))
+        shape = (n,) if field == "jacobian" else (n, 3)
+        if a.shape != shape:
+            raise OceanError(f"strategy '{name}' returned {field} of shape {a.shape}; expected {shape}")
         if not np.isfinite(a).all():
             raise OceanError(f"strategy '{name}' produced non-finite {field} at t={t:g} s "
                              f"({int((~np.isfinite(a)).sum())} values)")

@@ -465,3 +465,40 @@ def test_strategy_notes_reach_the_frame():
     f = oc.step(0.0)
     assert oc.strategy.notes and set(oc.strategy.notes) <= set(f.notes)
     assert any("steepness" in n for n in f.notes)
+
+
+class BadShapeTest(FlatTest):
+    name = "bad_shape_test"
+
+    def surface(self, x0, z0, t):
+        s = super().surface(x0, z0, t)
+        return Surface(s.positions, s.normals[:-1], s.tangents, s.binormals, s.jacobian)
+
+
+class InPlaceWaves(SineTest):
+    """Hands out its own arrays and re-draws them in place (as a life cycle may)."""
+
+    name = "in_place_waves"
+
+    def __init__(self):
+        super().__init__()
+        self.ws = super().wave_set()
+
+    def wave_set(self):
+        return self.ws
+
+    def advance(self, t, dt):
+        super().advance(t, dt)
+        self.ws.k[:] += 1.0
+
+
+def test_frame_waves_do_not_change_with_the_strategy():
+    oc = Ocean(scene(), InPlaceWaves(), environment=SKY)
+    f = oc.step(0.0)
+    k0 = f.waves.k.copy()
+    oc.step(0.5)
+    np.testing.assert_array_equal(f.waves.k, k0)  # the old Frame kept its waves
+    assert oc.strategy.ws.k[0] == k0[0] + 1.0
+    assert not f.waves.k.flags.writeable and f.waves.k.dtype == oc.strategy.ws.k.dtype
+    with pytest.raises(OceanError, match=r"bad_shape_test.*normals of shape \(575, 3\)"):
+        frame_of(BadShapeTest())
