@@ -140,6 +140,22 @@ def test_phase_speed_measured_from_surface_is_deep_water(name, lam):
     np.testing.assert_allclose((x2 - x1) / dt, math.sqrt(G / k), rtol=1e-4)
 
 
+def test_wind_heading_convention_and_spreads():
+    # heading in degrees from +x towards +z; waves travel along it
+    for deg, want in ((0.0, (1.0, 0.0)), (90.0, (0.0, 1.0)), (-135.0, (-0.5 ** 0.5, -0.5 ** 0.5))):
+        w = waves(wind_direction=deg, direction_spread=0.0, wave_count=3)
+        np.testing.assert_allclose(started("sines", w).wave_set().direction, [want] * 3, atol=1e-15)
+    w = waves(wind_direction=30.0, direction_spread=20.0, wavelength=24.0, wavelength_spread=0.5,
+              amplitude=0.4, wave_count=64)
+    ws = started("sines", w).wave_set()  # (64 Gerstner waves this steep would be limited)
+    ang = np.degrees(np.arctan2(ws.direction[:, 1], ws.direction[:, 0]))
+    lam = 2 * math.pi / ws.k
+    assert np.all(np.abs(ang - 30.0) <= 20.0) and np.ptp(ang) > 30.0
+    assert np.all((lam >= 12.0) & (lam <= 36.0)) and np.ptp(lam) > 15.0
+    np.testing.assert_allclose(ws.amplitude, 0.4 * lam / 24.0)  # amplitude proportional to wavelength
+    assert np.all((ws.phase >= 0) & (ws.phase < 2 * math.pi))
+
+
 def test_thesis_dispersion_has_one_frequency_for_all_waves():
     w = waves(dispersion="thesis", wave_count=6)
     ws = started("sines", w).wave_set()
