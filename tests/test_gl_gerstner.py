@@ -46,10 +46,8 @@ def gpu_surface(renderer, waves: WaveSet, t: float, x0, z0) -> dict[str, np.ndar
     import moderngl
 
     ctx = renderer.ctx
-    prog = renderer.program("water_gp", varyings=VARYINGS)
-    for k, a in renderer.wave_uniform_arrays(waves, t).items():
-        prog[k].write(a.tobytes())
-    prog["waveCount"].value = len(waves)
+    prog = renderer.program("water_gp", varyings=VARYINGS, wave_count=len(waves))
+    renderer.write_wave_uniforms(prog, waves, t)
     rest = np.stack([x0, np.zeros_like(x0), z0], -1).astype(np.float32)
     vbo = ctx.buffer(rest.tobytes())
     # only the captured outputs stay active: the grid UVs are compiled out of this program

@@ -165,6 +165,7 @@ class Renderer:
         self._vaos: dict[str, object] = {}
         self._src: dict[str, np.ndarray] = {}  # host arrays behind the grid buffers (idx, guv)
         self._trivial_key: tuple | None = None
+        self._vao_program: dict[str, object] = {}  # the program each water vertex array was built for
         self._index_count = 0
         self._vertex_count = 0
         self._mode: str | None = None  # 'general' | 'gp'
@@ -174,14 +175,24 @@ class Renderer:
         self._sky_vao = ctx.vertex_array(self.program("sky"), [(self._sky_vbo, "3f", "inCorner")])
 
     # ------------------------------------------------------------------------------------------------
-    def program(self, name: str, varyings: tuple[str, ...] = ()):
-        """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``)."""
-        key = name + ("|" + ",".join(varyings) if varyings else "")
+    def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0):
+        """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``).
+
+        ``wave_count`` is the GerstnerPerlin loop length, compiled in as ``WAVE_COUNT`` (one program per
+        count; the life cycle keeps the count, so this compiles once per scene).
+        """
+        key = (name, tuple(varyings), int(wave_count))
         if key not in self._programs:
             fs = None if varyings else f"{name}_fs.glsl"
-            self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=DEFINES,
+            defines = {**DEFINES, "WAVE_COUNT": int(wave_count)}
+            self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=defines,
                                                 varyings=varyings, search=self.shader_dir)
         return self._programs[key]
+
+    def _water_program(self, frame):
+        if self._mode == "gp":
+            return self.program("water_gp", wave_count=len(frame.waves))
+        return self.program("water")
 
     def target(self, size: tuple[int, int], layers: bool = True):
         """The cached float framebuffer of ``size`` (W, H) with a depth buffer: four RGBA32F attachments
@@ -206,6 +217,10 @@ class Renderer:
         if old is not None and old[0] is arr:
             return old[1]
         a = _f32(arr)
+        if a.ndim == 3 and a.shape[2] == 3:
+            # stored as RGBA32F (alpha 1, never read): 3-component float formats are not native on GPUs
+            # or in llvmpipe's fast texel fetch; the sampled RGB values are identical
+            a = np.concatenate([a, np.ones(a.shape[:2] + (1,), np.float32)], axis=-1)
         comps = 1 if a.ndim == 2 else a.shape[2]
         H, W = a.shape[:2]
         if old is not None and old[1].size == (W, H) and old[1].components == comps:
@@ -287,16 +302,18 @@ class Renderer:
             realloc |= self._buffer("nrm", frame.normals)
             realloc |= self._buffer("fh", frame.foam_heuristic)
             realloc |= self._buffer("jac", frame.jacobian)
-        if realloc or mode not in self._vaos:
+        self._mode = mode
+        prog = self._water_program(frame)
+        if realloc or mode not in self._vaos or self._vao_program.get(mode) is not prog:
             old = self._vaos.pop(mode, None)
             if old is not None:
                 old.release()
-            self._vaos[mode] = self._water_vao(mode)
-        self._mode = mode
+            self._vaos[mode] = self._water_vao(mode, prog)
+            self._vao_program[mode] = prog
         self._index_count = frame.indices.size
         self._vertex_count = int(np.prod(frame.grid_shape))
 
-    def _water_vao(self, mode: str, program=None):
+    def _water_vao(self, mode: str, program):
         b = self._bufs
         if mode == "gp":
             content = [(b["rest"], "3f", "inRestPosition"), (b["guv"], "2f", "inGridUV")]
@@ -304,8 +321,7 @@ class Renderer:
             content = [(b["pos"], "3f", "inPosition"), (b["nrm"], "3f", "inNormal"),
                        (b["guv"], "2f", "inGridUV"), (b["fh"], "1f", "inFoamHeuristic"),
                        (b["jac"], "1f", "inJacobian")]
-        prog = program or self.program("water_gp" if mode == "gp" else "water")
-        return self.ctx.vertex_array(prog, content, index_buffer=b["idx"], index_element_size=4)
+        return self.ctx.vertex_array(program, content, index_buffer=b["idx"], index_element_size=4)
 
     # ------------------------------------------------------------------------------------------------
     def _uniforms(self, prog, frame) -> None:
@@ -334,7 +350,7 @@ class Renderer:
         _set(prog, "fogColour", tuple(map(float, sh.fog_colour)))
         self._env_uniforms(prog, frame)
         _set(prog, "foamTex", 1)
-        if frame.waves is not None and "waveCount" in prog:
+        if frame.waves is not None and "kapf" in prog:
             self._wave_uniforms(prog, frame)
         if "normalMap" in prog:
             _set(prog, "normalMap", 2)
@@ -365,11 +381,16 @@ class Renderer:
         return {"kapf": kapf, "dirspeed": dirs, "wavePhase": ph}
 
     def _wave_uniforms(self, prog, frame) -> None:
-        arrs = self.wave_uniform_arrays(frame.waves, float(frame.time))
-        _set(prog, "waveCount", len(frame.waves))
-        for k, a in arrs.items():
-            if k in prog:
-                prog[k].write(a.tobytes())
+        self.write_wave_uniforms(prog, frame.waves, float(frame.time))
+
+    @classmethod
+    def write_wave_uniforms(cls, prog, waves, t: float) -> None:
+        """Write kapf, dirspeed and wavePhase into a GerstnerPerlin program (its active array prefix: the
+        compiler trims the arrays to the WAVE_COUNT entries the unrolled loop reads)."""
+        for k, a in cls.wave_uniform_arrays(waves, t).items():
+            u = prog.get(k, None)
+            if u is not None:
+                u.write(a[: u.array_length].tobytes())
 
     def _bind_textures(self) -> None:
         self._tex["env"][1].use(0)
@@ -397,7 +418,7 @@ class Renderer:
         self.ctx.enable(mgl.DEPTH_TEST)
         self.ctx.depth_func = "<"
         if self._index_count:
-            prog = self.program("water_gp" if self._mode == "gp" else "water")
+            prog = self._water_program(frame)
             self._uniforms(prog, frame)
             self._vaos[self._mode].render(mgl.TRIANGLES)
         # skybox: six faces of one shared quad, each placed by its own rotation; no depth writes
@@ -488,6 +509,7 @@ class Renderer:
         self._sky_vao.release()
         self._sky_vbo.release()
         self._vaos, self._bufs, self._tex, self._targets, self._programs, self._src = {}, {}, {}, {}, {}, {}
+        self._vao_program, self._trivial_key = {}, None
 
 
 def _gpu(frame) -> bool:
