@@ -98,7 +98,7 @@ def test_sun_disk_conserves_irradiance():
     assert spike[0] > 0.5 * out.max()
 
 
-def exact_test(ref, mean_f, second_f, frame):
+def exact_test(ref, mean_f, second_f, frame, mask=None):
     """z-test of a render against the exact pixel mean and the exact variance of its mean.
 
     A smooth dielectric under a constant sky makes every sample one of a few values (a lobe choice),
@@ -107,9 +107,10 @@ def exact_test(ref, mean_f, second_f, frame):
     """
     m = pixel_integral(frame, mean_f)
     var = (pixel_integral(frame, second_f) - m ** 2) / ref.spp
-    r = welch_t_test(ref.rgb, var, np.inf, m)
+    r = welch_t_test(ref.rgb, var, np.inf, m, mask=mask)
     # the renderer's own variance estimate is unbiased for the exact one (over all pixels)
-    ratio = float(np.mean(ref.variance) / np.mean(var))
+    sel = np.ones(ref.rgb.shape[:2], bool) if mask is None else mask
+    ratio = float(np.mean(ref.variance[sel]) / np.mean(var[sel]))
     return r, ratio, m, var
 
 
@@ -182,3 +183,43 @@ def test_fog_medium_transmittance_is_exp2():
     r, ratio, _, _ = exact_test(ref, fogged, fogged2, fr)
     assert r.passed and abs(r.mean_t2 - 1.0) < 0.15, r
     assert 0.8 < ratio < 1.2, ratio
+
+
+@pytest.mark.parametrize("tilt", [(0.3, 0.0), (0.0, 0.3), (-0.2, 0.25)])
+def test_bump_map_tilts_the_normal_like_the_contract(tilt):
+    """A constant normal map n = normalize(nx, ny, 1) on a flat sea: N' = normalize(b (T nx + B ny) + N).
+
+    Matched mode must give that N' at every pixel. For the physical ``normalmap`` BSDF the map is
+    re-expressed in Mitsuba's shading frame (:func:`mitsuba_normal_map`); a mirror inside it, sampled at
+    a hit, must reflect about the same N' (N' = normalize(wi + wo)).
+    """
+    import mitsuba as mi
+
+    from ocean_ref.twin.physical import mitsuba_normal_map
+    from ocean_ref.twin.scene import make_mesh
+    from ocean_ref.variant import set_variant
+
+    b = 0.8
+    sc = flat_scene().with_values(shading__bumpyness=b)
+    n = np.array([tilt[0], tilt[1], 1.0])
+    n /= np.linalg.norm(n)
+    fr = dataclasses.replace(flat_sea_frame(sc), strategy="gerstner_perlin",
+                             normal_map=freeze(np.broadcast_to((n + 1) / 2, (16, 16, 3))))
+    T, B, N = np.array([0, 0, 1.0]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    Nb = b * (T * n[0] + B * n[1]) + N * n[2]
+    Nb /= np.linalg.norm(Nb)
+    matched = render_reference(fr, "matched", progress=False)
+    assert np.abs(matched.layers["N"] - Nb).max() < 1e-5
+
+    set_variant("auto")
+    nm = {"type": "bitmap", "bitmap": mi.Bitmap(mitsuba_normal_map(fr)), "raw": True}
+    mirror = {"type": "conductor", "material": "none"}
+    bsdf = mi.load_dict({"type": "normalmap", "normalmap": nm, "bsdf": mirror})
+    mesh = make_mesh(mi, "o", fr.positions, fr.indices, fr.normals, fr.uvs, {"bsdf": bsdf})
+    scene = mi.load_dict({"type": "scene", "o": mesh})
+    d = np.array([0.1, -1.0, -0.3])
+    d /= np.linalg.norm(d)
+    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(0.3, 5.0, 0.2), mi.Vector3f(*map(float, d))))
+    bs, _ = si.bsdf().sample(mi.BSDFContext(), si, 0.5, mi.Point2f(0.5, 0.5))
+    h = np.array(si.to_world(bs.wo)).ravel() - d
+    np.testing.assert_allclose(h / np.linalg.norm(h), Nb, atol=1e-5)
