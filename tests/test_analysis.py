@@ -169,6 +169,10 @@ def test_fog_fit_with_noise_and_mask():
     assert fit.density == pytest.approx(rho, rel=0.02)
     np.testing.assert_allclose(fit.colour, c, atol=0.01)
     assert fit.rms == pytest.approx(0.01, rel=0.05)  # the residual is the noise
+    # a fog toward a darker colour than the scene: the fitted colour stays >= 0 (clipped per channel)
+    dark = fog.fit_exp2_fog(L, fog.apply_exp2_fog(L, d, (0.0, 0.0, 0.3), rho), d)
+    assert min(dark.colour) >= 0.0 and dark.colour[2] == pytest.approx(0.3, rel=1e-6)
+    assert dark.density == pytest.approx(rho, rel=1e-6)
     with pytest.raises(UsageError):
         fog.fit_exp2_fog(L, obs[..., :2], d)
     with pytest.raises(UsageError):

@@ -11,7 +11,8 @@ finds the ``c`` (RGB) and ``rho`` that best explain it in least squares over the
 
 .. math:: c_k(\\rho) = \\frac{\\sum_j (1-f_j)(L_{obs,jk} - f_j L_{jk})}{\\sum_j (1-f_j)^2},
 
-so only ``rho`` is searched (variable projection [1]_): a log-spaced scan, then Brent's method.
+clipped at 0 (a colour is not negative), so only ``rho`` is searched (variable projection [1]_): a
+log-spaced scan, then Brent's method.
 
 References
 ----------
@@ -53,6 +54,9 @@ def _colour_for(rho, d, L, Lobs, w):
     g = 1.0 - f
     den = np.sum(w * g * g)
     c = np.sum((w * g)[:, None] * (Lobs - f[:, None] * L), axis=0) / max(den, 1e-300)
+    # radiance is >= 0: each channel's objective is a 1-D quadratic in c_k, so the constrained
+    # minimum is the unconstrained one clipped at 0
+    c = np.maximum(c, 0.0)
     r = Lobs - c[None, :] * g[:, None] - f[:, None] * L
     return c, float(np.sum(w[:, None] * r * r)), den
 
