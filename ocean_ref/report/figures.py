@@ -72,18 +72,22 @@ def error_map_png(values: np.ndarray, label: str, vmin: float = 0.0, vmax: float
 
     ``vmax`` defaults to the 99th percentile of the finite values (values above saturate).
     """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
 
     v = np.asarray(values, np.float64)
     if vmax is None:
         vmax = default_range(v)
     h, w = v.shape
     scale = max(1.0, 480.0 / w)  # small images are enlarged so the legend stays readable
-    fig = new_figure(w * scale / 100.0 + 1.1, h * scale / 100.0 + 0.35)
-    ax = fig.add_subplot()
-    ax.imshow(false_colour(v, vmin, vmax, cmap), interpolation="nearest")
+    iw, ih, bar = w * scale, max(h * scale, 120.0), 110.0  # pixels; the colour bar strip on the right
+    fig = Figure(figsize=((iw + bar) / 100.0, ih / 100.0), dpi=100)  # fixed layout: one draw, no solver
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.0, 0.0, iw / (iw + bar), 1.0))
+    ax.imshow(false_colour(v, vmin, vmax, cmap), interpolation="nearest", aspect="auto")
     ax.set_axis_off()
-    fig.colorbar(ScalarMappable(Normalize(vmin, vmax), cmap=cmap), ax=ax, label=label, fraction=0.05,
-                 pad=0.02)
+    cax = fig.add_axes(((iw + 12.0) / (iw + bar), 0.06, 14.0 / (iw + bar), 0.88))
+    fig.colorbar(ScalarMappable(Normalize(vmin, vmax), cmap=cmap), cax=cax, label=label)
     return figure_png(fig), (float(vmin), float(vmax))
