@@ -261,7 +261,8 @@ class Viewer:
         A key script: one key name per frame (see :func:`realtime.viewer_keys.parse_key_script`).
     """
 
-    def __init__(self, scene, size=(640, 360), screenshot_dir="screenshots", keys=None, out=None):
+    def __init__(self, scene, size=(640, 360), screenshot_dir="screenshots", keys=None, out=None,
+                 fixed_dt: float | None = None):
         from .gl import Renderer
         from .gl.context import wrap_context
         from .ocean import Ocean
@@ -272,6 +273,10 @@ class Viewer:
         self.size = (int(size[0]), int(size[1]))
         self.screenshot_dir = Path(screenshot_dir)
         self.script = list(keys or [])
+        if fixed_dt is not None and not (0.0 < fixed_dt <= MAX_DT):
+            raise SceneError("fixed clock step out of range", key="--dt", value=fixed_dt,
+                             allowed=f"(0, {MAX_DT:g}] seconds")
+        self.fixed_dt = fixed_dt
         scene = scene.with_values(camera__resolution=list(self.size))
         # the display first: without one, say so before any other work
         self.win = open_window(self.size)
@@ -386,7 +391,10 @@ class Viewer:
             if scripted is not None and scripted != "wait":
                 c.press(scripted)
             now = time.perf_counter()
-            c.update(now - last, max_amp)
+            # the first frame shows t = 0; then the wall clock, or the fixed step of --dt (then frame k
+            # shows t = k dt, the life-cycle steps build_frame takes when dt = scene.time.dt)
+            dt = 0.0 if self.frames == 0 else (self.fixed_dt if self.fixed_dt is not None else now - last)
+            c.update(dt, max_amp)
             last = now
             if c.quit:
                 break
@@ -435,15 +443,19 @@ class Viewer:
             self.glfw.terminate()
 
 
-def run_viewer(scene, *, size=(640, 360), frames=None, screenshot_dir="screenshots", keys=None) -> int:
+def run_viewer(scene, *, size=(640, 360), frames=None, screenshot_dir="screenshots", keys=None,
+               fixed_dt: float | None = None) -> int:
     """Open the viewer on ``scene`` and run it; return the number of frames drawn.
+
+    ``fixed_dt`` advances the clock by that many seconds per frame instead of the wall clock
+    (reproducible demos and screenshots).
 
     Raises
     ------
     GLContextError
         No display or no OpenGL 3.3 context (the message points to ``ocean-ref capture``).
     """
-    v = Viewer(scene, size=size, screenshot_dir=screenshot_dir, keys=keys)
+    v = Viewer(scene, size=size, screenshot_dir=screenshot_dir, keys=keys, fixed_dt=fixed_dt)
     try:
         print(f"ocean-ref view: {scene.name}, {v.size[0]}x{v.size[1]}, "
               f"{v.ctx.info.get('GL_RENDERER', '?')}; h prints the keys", flush=True)

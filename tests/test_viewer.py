@@ -542,3 +542,37 @@ def test_key_script_and_frame_limit(xvfb, tmp_path):
     assert img.metadata["scene"]["waves"]["wind_direction"] == wind
     assert img.metadata["scene"]["camera"]["eye"] == pytest.approx(list(load_scene(SCENE).camera.eye))
     assert (shots / exr.name.replace(".exr", ".png")).is_file()
+
+
+@pytest.mark.window
+def test_fixed_clock_screenshot_equals_the_headless_capture(xvfb, tmp_path):
+    # with --dt = scene.time.dt, frame k shows t = k dt after the life-cycle steps build_frame takes, so
+    # the window's HDR image must be the headless renderer's image of build_frame at that time
+    from realtime.exr import read_exr
+    from realtime.gl import Renderer, headless_context
+    from realtime.ocean import build_frame
+    from realtime.scene import scene_from_dict
+
+    shots = tmp_path / "shots"
+    sets = ["--set", "time.dt=0.05", "--set", "mesh.resolution=32"]
+    p = subprocess.run(_viewer_cmd(str(SCENE), "--size", "96x54", "--dt", "0.05", "--keys", "wait*6,p,esc",
+                                   "--screenshot-dir", str(shots), *sets),
+                       env={**os.environ, "DISPLAY": xvfb.display}, cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    (exr,) = shots.glob("*.exr")
+    shot = read_exr(exr)
+    assert shot.metadata["time"] == pytest.approx(6 * 0.05, abs=1e-12)
+    scene = scene_from_dict(shot.metadata["scene"], source=str(SCENE), base_dir=SCENE.parent)
+    ctx = headless_context()
+    r = Renderer(ctx)
+    try:
+        ref = r.render(build_frame(scene, t=shot.metadata["time"]))
+    finally:
+        r.release()
+        ctx.release()
+    assert ref.rgb.shape == shot.rgb.shape == (54, 96, 3)
+    # measured: bit-identical on llvmpipe (GLX window vs EGL); the bound allows the life cycle's
+    # accumulated t (k additions of dt) to differ from build_frame's k * dt in the last ulp
+    assert np.abs(shot.rgb - ref.rgb).max() <= 1e-5 * max(1.0, float(ref.rgb.max()))
+    assert np.array_equal(shot.layers["mask"], ref.layers["mask"])

@@ -37,6 +37,8 @@ def view_cmd(
                                                  "(p) writes EXR + PNG")] = Path("screenshots"),
     keys: Annotated[str | None, typer.Option("--keys", help="key script fed through the key handler, "
                                              "one key per frame: '2,p,3,p,w*20,esc' (h: key names)")] = None,
+    dt: Annotated[float | None, typer.Option("--dt", help="fixed clock step per frame (s) instead of the "
+                                             "wall clock: frame k shows t = k dt (reproducible)")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value")] = None,
 ) -> None:
     """Open the interactive viewer on SCENE (default scenes/gerstner_perlin.toml); press h for the keys.
@@ -49,4 +51,4 @@ def view_cmd(
     wh = parse_size(size)
     script = parse_key_script(keys) if keys else None
     sc = load_scene(scene, set_ or [])
-    run_viewer(sc, size=wh, frames=frames, screenshot_dir=screenshot_dir, keys=script)
+    run_viewer(sc, size=wh, frames=frames, screenshot_dir=screenshot_dir, keys=script, fixed_dt=dt)
