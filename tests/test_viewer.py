@@ -576,3 +576,18 @@ def test_fixed_clock_screenshot_equals_the_headless_capture(xvfb, tmp_path):
     # accumulated t (k additions of dt) to differ from build_frame's k * dt in the last ulp
     assert np.abs(shot.rgb - ref.rgb).max() <= 1e-5 * max(1.0, float(ref.rgb.max()))
     assert np.array_equal(shot.layers["mask"], ref.layers["mask"])
+
+
+@pytest.mark.parametrize("args,what", [
+    (["--size", "12"], "--size"), (["--size", "4x4"], "--size"), (["--keys", "1,foo"], "--keys"),
+    (["--dt", "5"], "--dt"), (["--set", "waves.amplitude=-1"], "waves.amplitude"),
+])
+def test_bad_options_are_usage_errors_before_any_window(args, what, monkeypatch):
+    from typer.testing import CliRunner
+
+    from ocean_ref.cli import app
+
+    monkeypatch.delenv("DISPLAY", raising=False)  # a usage error is reported even without a display
+    r = CliRunner().invoke(app, ["view", str(SCENE), *args])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and what in r.output
