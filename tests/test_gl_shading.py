@@ -250,3 +250,47 @@ def test_gerstner_perlin_bump_uses_the_tangent_frame(renderer):
     Nb = b * (T * n[0] + B * n[1]) + N * n[2]
     Nb /= np.linalg.norm(Nb)
     assert np.abs(res.layers["N"][water] - Nb).max() <= 1e-5
+
+
+@pytest.mark.parametrize("centre", [(-14.0, 22.0), (-514.0, 822.0)])
+def test_bump_normal_map_lookup_matches_numpy_at_the_gl_hit_points(renderer, centre):
+    from realtime.waves.base import WaveSet
+
+    # a smooth, tileable normal map; zero-amplitude waves (T = +Z, B = +X, N = +Y); the camera looks at
+    # ``centre``, so the texture coordinates there are ~100 tiles from 0 in the second case
+    S = 32
+    u = (np.arange(S) + 0.5) / S
+    U, V = np.meshgrid(u, u, indexing="xy")
+    n = np.stack([0.4 * np.sin(2 * np.pi * U), 0.3 * np.cos(2 * np.pi * V), np.ones_like(U)], -1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    nmap = (n * 0.5 + 0.5).astype(np.float32)
+    ws = WaveSet(k=np.array([0.3]), amplitude=np.array([0.0]), phase=np.array([0.0]),
+                 omega=np.array([1.7]), direction=np.array([[1.0, 0.0]]), speed=np.array([5.6]))
+    b = 0.8
+    sc = scene(fresnel="exact", foam="off", fog="off", specular="off", bumpyness=b, foam_tile=8.0)
+    sc = sc.with_values(waves__normal_map_tile=16.0)
+    cx, cz = centre
+    cam = CameraState((cx + 14.0, 6.0, cz - 22.0), (cx, 1.0, cz), (0.0, 1.0, 0.0), 50.0, 0.1, 5000.0, W, H)
+    from realtime.gl.synthetic import grid_frame
+
+    frame = grid_frame(sc, n=65, extent=600.0, centre=(cx, cz), camera=cam, environment=constant_env(),
+                       strategy="gerstner_perlin", waves=ws, normal_map=nmap)
+    res = renderer.render(frame)
+    water = res.layers["mask"] == 1
+    Pg = res.layers["P"].astype(np.float64)
+    # the GL's own hit points (P layer) -> normal-map coordinates uv * foam_tile / normal_map_tile
+    x = Pg[..., 0] / 16.0 * S - 0.5
+    y = Pg[..., 2] / 16.0 * S - 0.5
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    t = nmap.astype(np.float64)
+    g = lambda yy, xx: t[yy % S, xx % S]
+    s = ((1 - fx) * (1 - fy) * g(y0, x0) + fx * (1 - fy) * g(y0, x0 + 1)
+         + (1 - fx) * fy * g(y0 + 1, x0) + fx * fy * g(y0 + 1, x0 + 1)) * 2 - 1
+    s /= np.linalg.norm(s, axis=-1, keepdims=True)
+    Nb = np.stack([b * s[..., 1], s[..., 2], b * s[..., 0]], -1)  # b (T n.x + B n.y) + N n.z
+    Nb /= np.linalg.norm(Nb, axis=-1, keepdims=True)
+    near = water & (res.layers["distance"] < 150.0)
+    assert near.sum() > 0.2 * W * H
+    err = np.abs(res.layers["N"] - Nb).max(-1)
+    assert err[near].max() <= 1e-4, f"max |N_gl - N_numpy| near the camera = {err[near].max():.2e}"
