@@ -238,10 +238,12 @@ class PhysicalScene:
             self._build(frame)
             return False
         p = self.params
-        set_mesh_buffers(p, frame.positions, frame.indices, frame.normals, frame.uvs, prefix="ocean.")
+        set_mesh_buffers(p, frame.positions, frame.indices, frame.normals, frame.uvs, prefix="ocean.",
+                         commit=False)
         if frame.shading.foam != "off":
             p["ocean.vertex_foam"] = flat_attr(p, "ocean.vertex_foam", foam_vertex_weight(frame))
-        set_mesh_buffers(p, self._floor_positions(frame, self.floor_y), frame.indices, prefix="floor.")
+        set_mesh_buffers(p, self._floor_positions(frame, self.floor_y), frame.indices, prefix="floor.",
+                         commit=False)
         p["sensor.to_world"] = camera_to_world(self.mi, frame.camera)
         p.update()
         self.frame = frame

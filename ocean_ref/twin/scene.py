@@ -40,8 +40,12 @@ def make_mesh(mi, name: str, positions, indices, normals=None, uvs=None, props=N
     return m
 
 
-def set_mesh_buffers(mesh_or_params, P, F, N=None, UV=None, prefix: str = "") -> None:
-    """Write the vertex/face buffers (into a mesh, or into scene params under ``prefix``)."""
+def set_mesh_buffers(mesh_or_params, P, F, N=None, UV=None, prefix: str = "", commit: bool = True) -> None:
+    """Write the vertex/face buffers (into a mesh, or into scene params under ``prefix``).
+
+    ``commit=False`` leaves ``params.update()`` (which rebuilds the acceleration structure) to the
+    caller, so several meshes moved in one frame cost one rebuild.
+    """
     import mitsuba as mi
 
     p = mi.traverse(mesh_or_params) if not isinstance(mesh_or_params, mi.SceneParameters) else mesh_or_params
@@ -51,7 +55,8 @@ def set_mesh_buffers(mesh_or_params, P, F, N=None, UV=None, prefix: str = "") ->
         p[prefix + "vertex_normals"] = flat(p, prefix + "vertex_normals", np.asarray(N, np.float32))
     if UV is not None:
         p[prefix + "vertex_texcoords"] = flat(p, prefix + "vertex_texcoords", np.asarray(UV, np.float32))
-    p.update()
+    if commit:
+        p.update()
 
 
 def camera_to_world(mi, camera):
@@ -124,7 +129,8 @@ class GeometryScene:
             self._build(frame)
             return False
         p = self.params
-        set_mesh_buffers(p, frame.positions, frame.indices, frame.normals, frame.uvs, prefix="ocean.")
+        set_mesh_buffers(p, frame.positions, frame.indices, frame.normals, frame.uvs, prefix="ocean.",
+                         commit=False)
         p["sensor.to_world"] = camera_to_world(self.mi, frame.camera)
         p.update()
         self.frame = frame
