@@ -26,7 +26,22 @@ class ExrImage:
 
     @property
     def rgb(self) -> np.ndarray:
-        return self.layers["RGB"]
+        """The colour as (H, W, 3): the RGB layer, or the colour part of RGBA."""
+        if "RGB" in self.layers:
+            return self.layers["RGB"]
+        return self.layers["RGBA"][..., :3]
+
+
+def _umask() -> int:
+    m = os.umask(0)
+    os.umask(m)
+    return m
+
+
+def _publish(tmp: str, final: Path) -> None:
+    """Give the temporary file ordinary permissions (mkstemp makes it 0600), then rename it into place."""
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, final)
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -40,7 +55,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.replace(tmp, p)
+        _publish(tmp, p)
     except OSError as e:
         Path(tmp).unlink(missing_ok=True)
         raise ImageIOError(f"{p}: cannot write: {e.strerror or e}") from None
@@ -61,7 +76,7 @@ def atomic_target(path: str | Path):
             raise ImageIOError(f"{p}: cannot write here: {e.strerror or e}") from None
         try:
             yield tmp
-            os.replace(tmp, p)
+            _publish(tmp, p)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise

@@ -57,3 +57,18 @@ def test_tonemap_srgb_known_values(tmp_path):
     assert out.tolist() == [[[0, 10, 188], [255, 255, 0]]]
     write_png(tmp_path / "p.png", out)
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_outputs_get_ordinary_permissions(tmp_path):
+    old = os.umask(0o022)
+    try:
+        write_exr(tmp_path / "a.exr", {"RGB": np.zeros((2, 2, 3))})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.exr").stat().st_mode & 0o777 == 0o644
+
+
+def test_rgb_of_an_rgba_file(tmp_path):
+    a = np.random.default_rng(0).random((3, 4, 4)).astype(np.float32)
+    write_exr(tmp_path / "a.exr", {"RGBA": a})
+    np.testing.assert_array_equal(read_exr(tmp_path / "a.exr").rgb, a[..., :3])
