@@ -104,10 +104,16 @@ def test_inconsistent_frames_raise_typed_errors(renderer):
     a, _, _ = frames()
     with pytest.raises(DrawError, match=r"Frame\.normals has shape \(10, 3\), expected \(2304, 3\)"):
         renderer.render(dataclasses.replace(a, normals=np.zeros((10, 3), np.float32)))
+    nan = a.positions.copy()
+    nan[5, 1] = np.nan
+    with pytest.raises(DrawError, match=r"Frame\.positions holds 1 NaN or infinite values"):
+        renderer.render(dataclasses.replace(a, positions=nan))
     bad = a.indices.copy()
     bad[0, 0] = 99999
     with pytest.raises(DrawError, match="refers to vertex 99999 of 2304"):
         renderer.render(dataclasses.replace(a, indices=bad))
+    with pytest.raises(DrawError, match="needs its waves"):
+        renderer.render(dataclasses.replace(a, strategy="gerstner_perlin"))
     with pytest.raises(DrawError, match="needs a normal_map"):
         renderer.render(dataclasses.replace(a, strategy="gerstner_perlin", waves=_one_wave()))
 

@@ -250,7 +250,7 @@ class Renderer:
 
     def _check_frame(self, frame) -> None:
         V = int(np.prod(frame.grid_shape))
-        gp = frame.waves is not None and _gpu(frame)
+        gp = _gpu(frame)
         need = {"rest_positions": 3, "grid_uvs": 2} if gp else {
             "positions": 3, "normals": 3, "grid_uvs": 2, "foam_heuristic": 0, "jacobian": 0}
         for k, c in need.items():
@@ -258,11 +258,16 @@ class Renderer:
             shape = (V, c) if c else (V,)
             if a is None or a.shape != shape:
                 raise DrawError(f"Frame.{k} has shape {None if a is None else a.shape}, expected {shape} "
-                                  f"for grid {frame.grid_shape}")
+                                f"for grid {frame.grid_shape}")
+            if not np.isfinite(a).all():
+                bad = int((~np.isfinite(a)).sum())
+                raise DrawError(f"Frame.{k} holds {bad} NaN or infinite values; nothing was drawn")
         if frame.indices.ndim != 2 or frame.indices.shape[1] != 3:
             raise DrawError(f"Frame.indices has shape {frame.indices.shape}, expected (T, 3)")
         if frame.indices.size and int(frame.indices.max()) >= V:
             raise DrawError(f"Frame.indices refers to vertex {int(frame.indices.max())} of {V}")
+        if gp and frame.waves is None:
+            raise DrawError("a GerstnerPerlin Frame needs its waves (Frame.waves is None)")
         if gp and frame.normal_map is None:
             raise DrawError("a GerstnerPerlin Frame needs a normal_map")
         if gp and len(frame.waves) > MAX_WAVES:
