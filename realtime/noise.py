@@ -182,7 +182,9 @@ def _layer_step(Z: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
     return D, S1
 
 
-@lru_cache(maxsize=4)
+_LAST_TABLE: dict[str, tuple[float, np.ndarray]] = {}  # dtype -> (z, table in a reused buffer)
+
+
 def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     """(12, 65536) per-cell table of the z-folded corner functions for the plane z = const.
 
@@ -192,7 +194,10 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     Rows: Ax, Ay, K of corners (dx=0, dy=0|1), then their differences to the dx=1 corners
     (``dAx = Ax(1, dy) - Ax(0, dy)`` ...), so the x-lerp needs no subtraction per point.
     The layer parts are cached per layer; a new fz only re-weights them, and an integer z
-    (fz = 0, w = 0) is layer Z itself.
+    (fz = 0, w = 0) is layer Z itself. The weighted table of the last z (all octaves of a frame
+    share it) lives in one buffer per dtype that the next z overwrites (fresh multi-MB arrays every
+    frame cost page faults), so callers use it at once and do not keep it (nor call this from
+    several threads at a time).
     """
     Zf = np.floor(z)
     fz = z - Zf
@@ -200,14 +205,20 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     T0, S0 = _layer_table(Z, dtype_str)
     if fz == 0.0:
         return T0  # w = fade(0) = 0 and the z offsets vanish
+    last = _LAST_TABLE.get(dtype_str)
+    if last is not None and last[0] == z:
+        return last[1]
     w = float(fade(fz))
     D, S1 = _layer_step(Z, dtype_str)
-    table = D * np.asarray(w, dtype_str)
+    table = last[1] if last is not None else np.empty_like(T0)
+    table.flags.writeable = True
+    np.multiply(D, np.asarray(w, dtype_str), out=table)
     table += T0  # (1 - w) T0 + w T1
     kz = (1 - w) * fz * S0 + w * (fz - 1) * S1  # the gz terms of C
     table[4:6] += kz[0:2]
     table[10:12] += kz[2:4]
     table.flags.writeable = False
+    _LAST_TABLE[dtype_str] = (z, table)
     return table
 
 
