@@ -17,13 +17,19 @@ Headless (captures, tests, benchmarks)::
 In a window (the viewer): make the window's context current, wrap it and draw into any framebuffer of
 that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx.screen`` directly::
 
-    ctx = realtime.gl.wrap_context()      # after glfw.make_context_current(window)
+    ctx = realtime.gl.wrap_context()      # after glfw.make_context_current(window) (GLX/WGL/CGL)
     r = Renderer(ctx)
-    r.prepare(frame); r.draw(frame, layers=False)   # into r.target(frame.size, layers=False) (RGBA32F)
-    colour_tex = r.target(frame.size, layers=False).color_attachments[0]  # linear HDR RGB, alpha = mask
-    r.draw(frame, framebuffer=ctx.screen) # or straight into the window (only attachment 0 is kept)
+    r.prepare(frame)                      # uploads; once per frame
+    r.draw(frame, layers=False)           # into r.target(frame.size, layers=False): RGBA32F, RGB + mask
+    hdr = r.target(frame.size, layers=False).color_attachments[0]   # texture for a tone-map pass
+    r.draw(frame, framebuffer=ctx.screen) # or straight into the window (values clip at 1 there)
 
-``draw`` sets the viewport to the frame's camera size; the caller owns the framebuffer it passes.
+``layers=False`` skips the P/N/factor attachments (cheaper; the default ``layers=True`` target has all
+four, as captures need). ``draw`` binds the framebuffer it draws into and sets the viewport to the
+frame's camera size (match the camera size to the window, or blit); the caller owns a framebuffer it
+passes. State the renderer changes: depth test/func/mask, blend and cull off, texture units 0-2.
+A standalone EGL context cannot be wrapped (glcontext has no EGL "detect" mode): use the context that
+:func:`~realtime.gl.headless_context` returns.
 
 Targets and layers (``LAYOUT``; the shaders' ``outputs.glsl``): attachment 0 = RGB + mask, 1 = world
 position P + distance |P - E|, 2 = shading normal N + foam weight (1 - foamFactor), 3 = Fresnel factor F
