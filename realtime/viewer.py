@@ -29,7 +29,7 @@ import numpy as np
 
 from . import viewer_keys as K
 from .camera import CameraState
-from .errors import GLContextError, SceneError
+from .errors import GLContextError, ImageIOError, SceneError
 from .viewer_hud import hud_lines
 from .viewer_nav import FlyCamera, height_band
 
@@ -365,8 +365,10 @@ class Viewer:
         while (d / f"view-{n:03d}-{frame.strategy}.exr").exists():
             n += 1
         base = d / f"view-{n:03d}-{frame.strategy}"
-        # the scene as seen: the fly camera written into [camera], so a capture can reproduce the view
-        sc = frame.scene.with_values(**self.control.fly.scene_values())
+        # the scene as seen: the drawn camera written into [camera], so a capture can reproduce the view
+        cam = frame.camera
+        sc = frame.scene.with_values(camera__eye=list(cam.eye), camera__target=list(cam.target),
+                                     camera__up=list(cam.up))
         meta = {"tool": "ocean-ref view", "scene": sc.to_dict(), "scene_digest": sc.digest(),
                 "strategy": frame.strategy, "time": frame.time, "exposure": self.control.exposure,
                 "camera": {"eye": list(frame.camera.eye), "target": list(frame.camera.target)},
@@ -426,8 +428,11 @@ class Viewer:
             self.split += (t_b - t_a, t_c - t_b, time.perf_counter() - t_c)
             if c.screenshot:
                 c.screenshot = False
-                exr, png = self.write_screenshot(frame)
-                c.say(f"screenshot {exr} {png}")
+                try:
+                    exr, png = self.write_screenshot(frame)
+                    c.say(f"screenshot {exr} {png}")
+                except ImageIOError as e:  # an unwritable folder ends no session
+                    c.say(f"screenshot failed: {e}")
             if scripted is not None and scripted != "wait":
                 c.release(scripted)
             self.frames += 1

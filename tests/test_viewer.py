@@ -545,6 +545,19 @@ def test_key_script_and_frame_limit(xvfb, tmp_path):
 
 
 @pytest.mark.window
+def test_an_unwritable_screenshot_folder_is_a_note_not_a_crash(xvfb, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the screenshot folder should be")
+    p = subprocess.run(_viewer_cmd(str(SCENE), "--size", "64x36", "--keys", "p,wait,esc", "--screenshot-dir",
+                                   str(blocker / "shots"), "--set", "mesh.resolution=16"),
+                       env={**os.environ, "DISPLAY": xvfb.display}, cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert re.search(r"^screenshot failed: .*shots", p.stdout, re.M)
+    assert "Traceback" not in p.stderr
+
+
+@pytest.mark.window
 def test_fixed_clock_screenshot_equals_the_headless_capture(xvfb, tmp_path):
     # with --dt = scene.time.dt, frame k shows t = k dt after the life-cycle steps build_frame takes, so
     # the window's HDR image must be the headless renderer's image of build_frame at that time
