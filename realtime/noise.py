@@ -136,6 +136,16 @@ _L = np.arange(257)
 _HXY = _P[_P[_L][:, None] + _L[None, :]]
 
 
+def lattice_gradients(layer: int, dtype=np.float32) -> np.ndarray:
+    """Gradient vectors g(X, Y, Z) of the integer lattice layer ``Z = layer & 255``, X, Y in 0..255.
+
+    (256, 256, 3): the vector field Perlin's ``grad(p[p[p[X]+Y]+Z], ...)`` dots with the offsets; it
+    repeats with period 256 in X and Y (the permutation is applied mod 256). Noise on the plane
+    z = Z is linear in this field, which the normal map exploits.
+    """
+    return GRADIENTS.astype(dtype)[_P[_HXY[:256, :256] + (int(layer) & 255)] & 15]
+
+
 @lru_cache(maxsize=4)
 def _layer_table(layer: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
     """Per-cell corner table of one lattice layer (0..255), see ``_slice_table``.

@@ -366,10 +366,17 @@ def test_normal_map_tiles_and_is_unit_length():
     j, zero, full = np.arange(S), np.zeros(S, int), np.full(S, S)
     np.testing.assert_array_equal(height_map(S, t_ms, full, j), height_map(S, t_ms, zero, j))
     np.testing.assert_array_equal(height_map(S, t_ms, j, full), height_map(S, t_ms, j, zero))
-    np.testing.assert_allclose(height_map(S, t_ms, zero, j), H[0], atol=1e-6)
-    # the full map equals the pointwise evaluation
+    np.testing.assert_allclose(height_map(S, t_ms, zero, j), H[0], atol=2e-6)
+    # the map (sparse operator) and the pointwise path equal eq. 4 in float64 at the same inputs
+    from realtime.noise import perlin3, tile_blend
+    from realtime.waves.normal_map import _rotated
+
     ii, jj = np.meshgrid(j, j, indexing="ij")
-    np.testing.assert_allclose(height_map(S, t_ms, ii, jj), H, atol=1e-6)
+    x, y = (a.astype(np.float64) for a in _rotated(ii.astype(float), jj.astype(float), S))
+    nv = perlin3(x, y, float(t_ms))
+    H_ref = tile_blend(*(nv[k].reshape(S, S) for k in range(4)), ii, jj, S, S)
+    np.testing.assert_allclose(H, H_ref, atol=2e-6)  # float32 sums of 32 terms
+    np.testing.assert_allclose(height_map(S, t_ms, ii, jj), H_ref, atol=2e-6)
     # seam: row 0's wrapped normal is the normal the continued map has at row S
     HS = height_map(S, t_ms, np.full(S, S), j)  # = H(S, j), computed independently of row 0
     nx = HS - H[S - 1]

@@ -17,6 +17,13 @@ Steps (thesis, in its symbols):
 4. Normal ``(H[i][j] - H[i-1][j], H[i][j] - H[i][j+1], 1)``, normalised, with wrap-around indices
    (``i-1`` of row 0 is row S-1), packed to [0, 1] RGB as ``(n + 1) / 2``: (S, S, 3) float32.
 
+Evaluation: with integer time the noise plane is one lattice layer, so H is *linear* in that
+layer's gradient field (:func:`realtime.noise.lattice_gradients`); the texel inputs never change,
+so the 32 weights per texel (4 calls x 4 cell corners x 2 gradient components, fades and eq. 4
+blend included) form a sparse matrix built once per map size (~0.3 s) and each frame is one sparse
+product. ``height_map(S, t_ms, i, j)`` evaluates the same formula pointwise through
+:func:`realtime.noise.perlin3_slice` (the tests cross-check both against float64 ``perlin3``).
+
 Scale: one map (S texels) covers ``normal_map_tile`` metres of sea, i.e. the GL side samples it at
 ``uv = (x, z) / normal_map_tile`` with repeat. The x/y components are per-texel height differences in
 noise units (heights in [-1, 1]), not metric slopes; the fragment shader scales them by
@@ -34,9 +41,10 @@ import math
 from functools import lru_cache
 
 import numpy as np
+import scipy.sparse as sp
 
 from realtime.errors import SceneError
-from realtime.noise import SlicePoints, perlin3_slice, tile_blend
+from realtime.noise import fade, lattice_gradients, perlin3_slice, tile_blend
 
 ROTATION = 0.4  # radians about the time axis (step 2)
 
@@ -55,19 +63,36 @@ def _rotated(i, j, S: int) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-@lru_cache(maxsize=4)
-def _prepared(S: int) -> tuple[SlicePoints, np.ndarray]:
-    """The S x S texel inputs prepared for noise evaluation, and the four blend weights (4, S*S).
+@lru_cache(maxsize=2)
+def _height_operator(S: int) -> sp.csr_matrix:
+    """Sparse (S*S, 2*256*256) float32 map from a layer's lattice gradients to the heights H.
 
-    Both are the same every frame (only the time layer changes), so they are built once per size.
+    With integer time the noise plane is a lattice layer (fz = 0), so each tile call is
+    ``n = sum_corners (1-u|u)(1-v|v) [g_x (fx - dx) + g_y (fy - dy)]`` over its cell's 4 corners:
+    linear in the gradient field. The texel inputs never change, so the 4 calls x 4 corners x 2
+    components = 32 weights per texel (blend weight of eq. 4 included) are built once per size and
+    each frame is one sparse product with the layer's gradients.
     """
     i, j = np.meshgrid(np.arange(S, dtype=np.float64), np.arange(S, dtype=np.float64), indexing="ij")
-    pts = SlicePoints(*_rotated(i, j, S), dtype=np.float32)
+    x, y = (a.astype(np.float64) for a in _rotated(i, j, S))  # the float32 inputs, exactly
     i, j = i.reshape(-1), j.reshape(-1)
-    wgt = np.stack([(S - i) * (S - j), i * (S - j), i * j, (S - i) * j]) / (S * S)  # eq. 4 weights
-    wgt = wgt.astype(np.float32)
-    wgt.flags.writeable = False
-    return pts, wgt
+    blend = np.stack([(S - i) * (S - j), i * (S - j), i * j, (S - i) * j]) / (S * S)  # eq. 4
+    X, Y = np.floor(x), np.floor(y)
+    fx, fy = x - X, y - Y
+    u, v = fade(fx), fade(fy)
+    Xi, Yi = X.astype(np.int64), Y.astype(np.int64)
+    cols, vals = [], []
+    for dx in (0, 1):
+        for dy in (0, 1):
+            w = (u if dx else 1 - u) * (v if dy else 1 - v) * blend  # (4, S*S)
+            lat = ((Xi + dx) & 255) * 256 + ((Yi + dy) & 255)  # the layer repeats every 256
+            cols += [lat, lat + 65536]  # g_x block, then g_y block
+            vals += [w * (fx - dx), w * (fy - dy)]
+    # (S*S, 32) entries per row; duplicate columns are summed by the product
+    cols = np.concatenate(cols).T.reshape(-1).astype(np.int32)
+    vals = np.concatenate(vals).T.reshape(-1).astype(np.float32)
+    indptr = np.arange(0, 32 * S * S + 1, 32, dtype=np.int32)
+    return sp.csr_matrix((vals, cols, indptr), shape=(S * S, 2 * 65536))
 
 
 def height_map(S: int, t_ms: int, i=None, j=None) -> np.ndarray:
@@ -81,10 +106,8 @@ def height_map(S: int, t_ms: int, i=None, j=None) -> np.ndarray:
         raise SceneError("normal map needs at least 2 texels", key="waves.normal_map_size", value=S,
                          allowed="integers in [8, 4096]")
     if i is None:
-        pts, wgt = _prepared(S)
-        n = pts.evaluate(float(t_ms))  # (4, S*S): n00, n10, n11, n01
-        n *= wgt
-        return n.sum(axis=0).reshape(S, S)
+        g = lattice_gradients(t_ms)  # integer time: the noise plane is one lattice layer
+        return (_height_operator(S) @ np.concatenate([g[..., 0].ravel(), g[..., 1].ravel()])).reshape(S, S)
     ii, jj = np.broadcast_arrays(np.asarray(i, np.float64), np.asarray(j, np.float64))
     n = perlin3_slice(*_rotated(ii, jj, S), float(t_ms), dtype=np.float32)
     n00, n10, n11, n01 = (n[k].reshape(ii.shape) for k in range(4))
