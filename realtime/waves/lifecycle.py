@@ -36,10 +36,11 @@ milliseconds, so ``time / 500 = 2 t`` with t in seconds; hence ``omega = THESIS_
 frequency).
 
 Steepness (Gerstner only, ``limit_steepness=True``): the sum of ``k_i a_i`` over the target
-amplitudes is capped at the scene's ``steepness`` Q (< = 1). If the drawn set exceeds it, all
-amplitudes are scaled by ``Q / sum k_i a_i``; since ``|d(x,z)/d(x0,z0) - I| <= sum k_i a_i < 1``
-the horizontal map stays one-to-one (Jacobian > 0 everywhere) and Gerstner crests never loop.
-``limited`` and ``note`` record that it happened.
+amplitudes is capped at the scene's ``steepness`` Q (<= 1). If the drawn set exceeds it, all
+amplitudes are scaled by ``Q / sum k_i a_i``. Why that suffices: ``I - d(x,z)/d(x0,z0) =
+sum_i k_i a_i cos(theta_i) D_i D_i^T`` is symmetric with eigenvalues ``|l1| + |l2| <= sum k_i a_i
+= q``, so ``J = (1 - l1)(1 - l2) >= 1 - q > 0`` for Q < 1: the horizontal map stays one-to-one and
+Gerstner crests never loop (Q = 1 allows a cusp, J = 0). ``limited`` and ``note`` record the cap.
 
 References
 ----------
