@@ -148,3 +148,32 @@ def test_vertex_shader_equals_the_numpy_twin(renderer, repo_root, scene_file):
             assert max(errs.values()) <= 1e-4, (t, errs)
             checked += 1
     assert checked >= 4
+
+
+@pytest.mark.parametrize("t", [0.0, 3.0])
+def test_gpu_displaced_image_equals_the_general_pair_fed_the_numpy_twin(renderer, repo_root, t):
+    # End to end: the GerstnerPerlin pair (GPU displacement, bumpyness 0 so N' = N) and the general pair
+    # drawing the Frame's numpy-twin positions and normals must give the same picture. Pixels on internal
+    # wave silhouettes may see another triangle (a 1e-5 shift of a crest), hence p99 and mean.
+    import dataclasses
+
+    from realtime.scene import load_scene
+
+    waves = pytest.importorskip("realtime.waves")
+    if "gerstner_perlin" not in waves.STRATEGIES:
+        pytest.skip("realtime.waves has no gerstner_perlin strategy yet")
+    from realtime.ocean import build_frame
+
+    sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml", ["shading.bumpyness=0.0"])
+    f = build_frame(sc, t=t, size=(160, 90))
+    gp = renderer.render(f)
+    gen = renderer.render(dataclasses.replace(f, strategy="gerstner"))
+    ma, mg = gp.layers["mask"] > 0.5, gen.layers["mask"] > 0.5
+    assert ma.mean() > 0.3
+    assert np.mean(ma != mg) <= 1e-3
+    both = ma & mg
+    d = np.abs(gp.rgb - gen.rgb).max(-1)[both]
+    assert np.percentile(d, 99) <= 1e-4 and d.mean() <= 1e-5, (np.percentile(d, 99), d.mean())
+    for k in ("fresnel", "foam", "fog"):
+        e = np.abs(gp.layers[k] - gen.layers[k])[both]
+        assert np.percentile(e, 99) <= 1e-4, k
