@@ -25,6 +25,7 @@ restored in docs: oceanapp-spec.md §2.5.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -209,9 +210,9 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     frame cost page faults), so callers use it at once and do not keep it (nor call this from
     several threads at a time).
     """
-    Zf = np.floor(z)
-    fz = z - Zf
-    Z = int(Zf) & 255
+    Zf = math.floor(z)
+    fz = z - Zf  # a Python float: scalars must not promote the float32 tables to float64
+    Z = Zf & 255
     T0, S0 = _layer_table(Z, dtype_str)
     if fz == 0.0:
         return T0  # w = fade(0) = 0 and the z offsets vanish
