@@ -223,3 +223,21 @@ def test_bump_map_tilts_the_normal_like_the_contract(tilt):
     bs, _ = si.bsdf().sample(mi.BSDFContext(), si, 0.5, mi.Point2f(0.5, 0.5))
     h = np.array(si.to_world(bs.wo)).ravel() - d
     np.testing.assert_allclose(h / np.linalg.norm(h), Nb, atol=1e-5)
+
+
+def test_sky_only_frame_renders_the_sky_in_both_modes():
+    from realtime.envmap import smooth_env
+
+    env = smooth_env((128, 64))
+    sc = flat_scene().with_values(camera__target=[0.0, 8.0, -6.0])  # looking up: no water in view
+    fr = flat_sea_frame(sc, environment=env)
+    empty = np.zeros((0, 3))
+    fr = dataclasses.replace(fr, visible=False, positions=freeze(empty), normals=freeze(empty),
+                             indices=freeze(np.zeros((0, 3)), np.uint32))
+    matched = render_reference(fr, "matched", progress=False)
+    assert (matched.layers["mask"] == 0).all()
+    np.testing.assert_allclose(matched.rgb, env.lookup(fr.camera.pixel_rays()), atol=1e-6)
+    ref = render_reference(fr, "physical", spp=64, progress=False)
+    exp = pixel_integral(fr, env.lookup)
+    r = welch_t_test(ref.rgb, ref.variance, ref.dof, exp, variance_floor=1e-12)
+    assert r.passed and abs(r.mean_t2 - r.expected_t2) < 0.25 * r.expected_t2, r

@@ -115,8 +115,6 @@ class PhysicalScene:
     """The path-traced Mitsuba scene of a Frame; :meth:`update` moves the mesh in place when it can."""
 
     def __init__(self, mi, frame):
-        if not frame.visible or len(frame.indices) == 0:
-            raise RenderError("physical mode: the frame holds no water mesh (the camera sees only sky)")
         self.mi = mi
         foam_bsdf.register(mi)
         self._build(frame)
@@ -164,6 +162,19 @@ class PhysicalScene:
         mi = self.mi
         sh, water, ref = frame.shading, frame.water, frame.scene.reference
         self.key = _shading_key(frame)
+        self.frame = frame
+        self.has_water = bool(frame.visible and len(frame.indices))
+        if not self.has_water:
+            # the camera sees only sky (the real-time skybox is not fogged either): the sky alone
+            self.fog = self.medium_deep = False
+            self.floor_y = np.inf
+            self.scene = mi.load_dict({"type": "scene", "sky": self._sky(frame),
+                                       "sensor": sensor_dict(mi, frame.camera, sampler={
+                                           "type": "independent", "sample_count": 1}),
+                                       "integrator": {"type": "path", "max_depth": int(ref.max_depth)}})
+            self.params = mi.traverse(self.scene)
+            self.eye = tuple(frame.camera.eye)
+            return
         E = np.asarray(frame.camera.eye, np.float64)
         self.fog = sh.fog == "exp2" and sh.fog_density > 0.0
         self.medium_deep = ref.deep_model == "medium"
@@ -229,8 +240,9 @@ class PhysicalScene:
         In place needs the same vertex/face counts, projection, sky, shading and (with fog) the same eye,
         and a floor still below the lowest trough.
         """
-        if not frame.visible or len(frame.indices) == 0:
-            raise RenderError("physical mode: the frame holds no water mesh (the camera sees only sky)")
+        if not (self.has_water and frame.visible and len(frame.indices)):
+            self._build(frame)
+            return False
         y_min = float(np.min(frame.positions[:, 1]))
         same = (_shading_key(frame) == self.key and y_min > self.floor_y
                 and (not self.fog or tuple(frame.camera.eye) == self.eye))
