@@ -30,6 +30,10 @@ Per term of the real-time model, what replaces it (architecture.md, "fidelity sw
   medium (recipes §6); rendered with ``volpath``. The sky beyond the sphere is reached unfogged.
 * GerstnerPerlin bump map -> a ``normalmap`` BSDF with the Frame's normal map, re-expressed in
   Mitsuba's (dp/du, n x dp/du, n) frame with the bumpyness baked in (see :func:`mitsuba_normal_map`).
+  The sampled mirror direction is exactly the reflection about the contract's N' (tested to 5e-7);
+  Mitsuba 3.9's ``normalmap`` also weighs the sampled lobe (0.993 measured for a 9 degree tilt seen at
+  grazing angles, instead of 1 for a mirror), so a bump-mapped physical image is not exactly
+  F(N') L(R') + (1 - F) C: a shading-normal convention of the renderer, below 1 % here.
 """
 
 from __future__ import annotations
