@@ -14,6 +14,8 @@ The baseline, measured in the same run on the same prepared mesh, is a bare draw
 (``trivial_vs/fs.glsl``: transform only, constant colour, no sky): ``draw / bare`` is the cost of the
 OceanApp shading relative to just rasterising the mesh. Medians over the timed frames; ``fps_best``
 sums the fastest time of each phase (the machine is shared: the median carries other people's load).
+``*_cpu_ms`` are the same phases in process CPU time (every thread of this process, llvmpipe's
+rasteriser threads included), a figure other processes' load changes much less than wall time.
 
 Run: ``ocean-ref bench realtime`` (``--quick`` for fewer frames and one size).
 """
@@ -47,26 +49,29 @@ def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup:
     ocean = Ocean(sc, size=size)
     dt = float(sc.time.dt)
     t = 0.0
-    rec: dict[str, list[float]] = {p: [] for p in PHASES + ("bare",)}
+    names = PHASES + ("bare",)
+    rec: dict[str, list[float]] = {p: [] for p in names}
+    cpu: dict[str, list[float]] = {p: [] for p in names}  # process CPU time (all threads, llvmpipe's too)
     for i in range(warmup + frames):
         t += dt
-        t0 = time.perf_counter()
+        w, c = [time.perf_counter()], [time.process_time()]
         frame = ocean.step(t)
-        t1 = time.perf_counter()
+        w.append(time.perf_counter()), c.append(time.process_time())
         renderer.prepare(frame)
         ctx.finish()
-        t2 = time.perf_counter()
+        w.append(time.perf_counter()), c.append(time.process_time())
         renderer.draw(frame, layers=False)
         ctx.finish()
-        t3 = time.perf_counter()
+        w.append(time.perf_counter()), c.append(time.process_time())
         renderer.read(size, layers=False)
-        t4 = time.perf_counter()
+        w.append(time.perf_counter()), c.append(time.process_time())
         renderer.draw_trivial(frame)
         ctx.finish()
-        t5 = time.perf_counter()
+        w.append(time.perf_counter()), c.append(time.process_time())
         if i >= warmup:
-            for p, v in zip(PHASES + ("bare",), (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4), strict=True):
-                rec[p].append(v)
+            for j, p in enumerate(names):
+                rec[p].append(w[j + 1] - w[j])
+                cpu[p].append(c[j + 1] - c[j])
     med = {p: statistics.median(v) for p, v in rec.items()}
     total = sum(med[p] for p in PHASES)
     best = sum(min(rec[p]) for p in PHASES)
@@ -75,6 +80,8 @@ def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup:
         **{f"{p}_ms": 1e3 * med[p] for p in PHASES + ("bare",)},
         "frame_ms": 1e3 * total, "fps": 1.0 / total, "fps_best": 1.0 / best, "cpu_share": med["cpu"] / total,
         "draw_over_bare": med["draw"] / med["bare"] if med["bare"] > 0 else float("nan"),
+        **{f"{p}_cpu_ms": 1e3 * statistics.median(cpu[p]) for p in names},
+        "frame_cpu_ms": 1e3 * sum(statistics.median(cpu[p]) for p in PHASES),
         "visible": bool(frame.visible),
     }
 
@@ -101,8 +108,15 @@ def main(quick: bool = False) -> dict:
               f"{w['draw_ms']:7.2f} {w['readback_ms']:7.2f} {w['frame_ms']:7.2f} {w['fps']:6.1f} "
               f"{w['fps_best']:6.1f} {100 * w['cpu_share']:5.1f} {w['bare_ms']:7.2f} "
               f"{w['draw_over_bare']:9.2f}")
-    print("(ms per phase; cpu = Ocean.step, read = RGB+mask readback; target: gerstner_perlin at 1280x720 "
-          ">= 15 fps with cpu <= 25 % of the frame)")
+    print("(wall ms per phase, medians; cpu = Ocean.step, read = RGB+mask readback; best = fps from the "
+          "fastest frame of each phase)")
+    print(f"\n{'process CPU ms':<16} {'size':>9} {'cpu':>7} {'upload':>7} {'draw':>7} {'read':>7} "
+          f"{'frame':>7} {'bare':>7} {'draw/bare':>9}")
+    for w in rows:
+        print(f"{w['strategy']:<16} {w['size']:>9} {w['cpu_cpu_ms']:7.2f} {w['upload_cpu_ms']:7.2f} "
+              f"{w['draw_cpu_ms']:7.2f} {w['readback_cpu_ms']:7.2f} {w['frame_cpu_ms']:7.2f} "
+              f"{w['bare_cpu_ms']:7.2f} {w['draw_cpu_ms'] / max(w['bare_cpu_ms'], 1e-9):9.2f}")
+    print("target: gerstner_perlin at 1280x720 >= 15 fps with cpu <= 25 % of the frame")
     return {"renderer": gl, "mesh": MESH, "frames": frames, "rows": rows}
 
 
