@@ -323,7 +323,7 @@ def test_gerstner_perlin_twin_equals_cpu_gerstner():
     g = started("gerstner", w, t=2.0)
     np.testing.assert_array_equal(gp.wave_set().k, g.wave_set().k)  # same waves, same life cycle
     x0, z0 = grid(50, 150.0)
-    for t in (2.0, 9.5, 60.0):
+    for t in (2.0, 9.5, 60.0, 5e4):  # the phase is reduced in float64 like the shader's wavePhase
         A, B = gp.surface(x0, z0, t), g.surface(x0, z0, t)
         assert A.positions.dtype == np.float32  # float32 like the shader
         np.testing.assert_allclose(A.positions, B.positions, atol=1e-4)

@@ -5,19 +5,21 @@ The CPU side manages the waves (the same life cycle and steepness limit as
 (:mod:`realtime.waves.normal_map`). The mesh stays flat on the CPU (``gpu_displacement = True``);
 :meth:`GerstnerPerlin.surface` is the **numpy twin of the vertex shader**: float32 throughout, with
 the shader's inputs and operation order, so GPU and numpy agree to ~1e-4 and the Frame holds the
-displaced geometry. The shader is expected to compute, per vertex ``p0 = (x0, z0)`` and per wave i
-with ``kapf[i] = (k, a, phi, omega)``, ``dirspeed[i] = (D.x, 0, D.z, c)`` and the float uniform
-``time``::
+displaced geometry. It mirrors ``realtime/shaders/gerstner.glsl``: per vertex ``x0 = (x0, z0)`` and
+per wave i, with the uniforms ``kapf[i] = (k, a, phi, omega)``, ``dirspeed[i] = (D.x, 0, D.z, c)``
+and ``wavePhase[i] = (phi - omega t) mod 2 pi`` (reduced in float64 on the CPU, so float32 keeps
+~1e-6 rad at any t)::
 
-    float th = kapf[i].x * dot(dirspeed[i].xz, p0) - kapf[i].w * time + kapf[i].z;
-    float s = sin(th), c = cos(th);
-    P  += vec3(-a * D.x * s, a * c, -a * D.z * s);            // P starts at (x0, 0, z0)
-    B  += vec3(-a*k*D.x*D.x*c, -a*k*D.x*s, -a*k*D.x*D.z*c);  // B starts at (1, 0, 0)
-    T  += vec3(-a*k*D.x*D.z*c, -a*k*D.z*s, -a*k*D.z*D.z*c);  // T starts at (0, 0, 1)
-    // after the loop: N = normalize(cross(T, B))
+    float theta = k * dot(D, x0) + wavePhase[i];
+    float s = sin(theta), c = cos(theta);
+    dP += vec3(-a * D.x * s, a * c, -a * D.y * s);             // dP starts at 0
+    float akc = a * k * c, aks = a * k * s;
+    B += vec3(-akc * D.x * D.x, -aks * D.x, -akc * D.x * D.y);  // B starts at (1, 0, 0)
+    T += vec3(-akc * D.x * D.y, -aks * D.y, -akc * D.y * D.y);  // T starts at (0, 0, 1)
+    // after the loop: P = (x0, 0, z0) + dP, N = normalize(cross(T, B)), J = B.x T.z - T.x B.z
 
-Unlike the CPU Gerstner path, the time term ``omega * time`` is formed in float32 (as a shader
-does), so precision degrades like the GPU's for very large t (~1e-3 rad at t = 1e4 s).
+(the displacement is summed on its own and added to x0 once, as the shader does, so the small
+terms are not rounded to the ulp of a ~100 m coordinate).
 """
 
 from __future__ import annotations
@@ -52,30 +54,32 @@ class GerstnerPerlin(WaveStrategy):
         x0, z0 = as_points(x0, z0, f32)
         w = self.wave_set()
         kapf, ds = w.kapf(), w.dirspeed()  # exactly the uniforms the shader gets
-        time = f32(t)
-        px, py, pz = x0.copy(), np.zeros_like(x0), z0.copy()
-        bx, by, bz = np.ones_like(x0), np.zeros_like(x0), np.zeros_like(x0)
-        ty, tz = np.zeros_like(x0), np.ones_like(x0)
-        for (k, a, phi, om), (dx, _, dz, _) in zip(kapf, ds, strict=True):
-            th = k * (dx * x0 + dz * z0) - om * time + phi  # k * dot(D, p0) - omega * time + phi
-            s, c = np.sin(th), np.cos(th)
-            a_s, a_c = a * s, a * c
-            px -= dx * a_s
-            py += a_c
-            pz -= dz * a_s
-            kc, ks = k * a_c, k * a_s
-            bx -= dx * dx * kc
-            by -= dx * ks
-            bz -= dx * dz * kc
-            ty -= dz * ks
-            tz -= dz * dz * kc
-        tx = bz
-        nx, ny, nz = ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx  # T x B
+        wave_phase = np.mod(np.asarray(w.phase, np.float64) - np.asarray(w.omega, np.float64) * t,
+                            2.0 * np.pi).astype(f32)
+        zero = np.zeros_like(x0)
+        dpx, dpy, dpz = zero.copy(), zero.copy(), zero.copy()
+        bx, by, bz = np.ones_like(x0), zero.copy(), zero.copy()
+        tx, ty, tz = zero.copy(), zero.copy(), np.ones_like(x0)
+        for (k, a, _, _), (dx, _, dz, _), ph in zip(kapf, ds, wave_phase, strict=True):
+            theta = k * (dx * x0 + dz * z0) + ph  # k * dot(D, x0) + wavePhase[i]
+            s, c = np.sin(theta), np.cos(theta)
+            dpx += (-a * dx) * s
+            dpy += a * c
+            dpz += (-a * dz) * s
+            akc, aks = (a * k) * c, (a * k) * s
+            nakc_dx = -akc * dx
+            bx += nakc_dx * dx
+            by += -aks * dx
+            bz += nakc_dx * dz
+            tx += nakc_dx * dz
+            ty += -aks * dz
+            tz += (-akc * dz) * dz
+        nx, ny, nz = ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx  # cross(T, B)
         inv = 1 / np.sqrt(nx * nx + ny * ny + nz * nz)
-        return Surface(positions=np.stack([px, py, pz], -1),
+        return Surface(positions=np.stack([x0 + dpx, dpy, z0 + dpz], -1),
                        normals=np.stack([nx * inv, ny * inv, nz * inv], -1),
                        tangents=np.stack([tx, ty, tz], -1), binormals=np.stack([bx, by, bz], -1),
-                       jacobian=ny)
+                       jacobian=bx * tz - tx * bz)
 
     @property
     def max_amp(self) -> float:
