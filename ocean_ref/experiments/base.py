@@ -84,6 +84,7 @@ class Renders:
         self.timings.frame += time.perf_counter() - t0
         self._gl: dict = {}
         self._ref: dict = {}
+        self._twin = None
 
     def say(self, msg: str) -> None:
         if self.progress:
@@ -119,20 +120,75 @@ class Renders:
         return self._gl[k]
 
     def reference(self, mode: str, **values):
-        """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: spp)."""
+        """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: spp).
+
+        Physical renders are :class:`PhysicalPasses`: the passes are kept, with the pass ``k`` of every
+        configuration drawn with the same sampler seed ``seed + k`` (common random numbers), so the
+        variance of a *difference* of two renders is estimated from the paired passes
+        (:func:`paired_variance`) instead of summing two variances that are strongly correlated
+        (the sky's sun reflected by the water is the same path in both).
+        """
         values = self._normal(values)
         k = (mode, *_key(values))
         if k not in self._ref:
-            from ..twin.render import render_reference
+            from ..twin.render import Twin, combine_passes, pass_plan
 
             what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
             self.say(f"reference render ({mode}{'' if mode == 'matched' else f', {self.spp} spp'}) {what}")
             t0 = time.perf_counter()
-            self._ref[k] = render_reference(self.frame_with(values), mode=mode, spp=self.spp, seed=self.seed,
-                                            variant=self.variant, progress=self.progress)
+            frame = self.frame_with(values)
+            if self._twin is None:
+                self._twin = Twin(self.variant)
+            if mode == "matched":
+                self._ref[k] = self._twin.render(frame, mode="matched", progress=False)
+            else:
+                plan = pass_plan(self.spp)
+                first = self._twin.render(frame, mode="physical", spp=plan[0], seed=self.seed, passes=1,
+                                          progress=False)
+                means = [np.asarray(first.rgb, np.float32)]
+                means += [self._twin.physical.render_pass(n, self.seed + i) for i, n in enumerate(plan) if i]
+                rgb, var = combine_passes(means, plan)
+                if not np.isfinite(rgb).all():
+                    from ..errors import RenderError
+
+                    raise RenderError(f"physical render ({what}) produced non-finite pixels")
+                layers = dict(first.layers)
+                layers["RGB"], layers["variance"] = rgb, var
+                self._ref[k] = PhysicalPasses(layers, means, plan)
             self.timings.reference += time.perf_counter() - t0
             self.timings.reference_renders += 1
         return self._ref[k]
+
+
+@dataclass(frozen=True, eq=False)
+class PhysicalPasses:
+    """A physical reference kept as its passes: ``rgb``/``variance`` as the twin's Reference has them."""
+
+    layers: dict
+    means: list  # per pass (H, W, 3) float32
+    counts: list  # samples per pass
+
+    @property
+    def rgb(self) -> np.ndarray:
+        return self.layers["RGB"]
+
+    @property
+    def variance(self) -> np.ndarray:
+        return self.layers["variance"]
+
+
+def paired_variance(test_passes: list, ref_passes: list, counts: list) -> np.ndarray:
+    """Variance of the mean of ``test - reference`` from paired passes (same seed per pass on both sides).
+
+    With pass means ``d_k = t_k - r_k`` of ``n_k`` samples, the between-pass estimate
+    ``sum n_k (d_k - d)^2 / ((K - 1) N)`` (as the twin's :func:`~ocean_ref.twin.render.combine_passes`)
+    includes the covariance of the two sides, which common random numbers make large and positive.
+    """
+    from ..twin.render import combine_passes
+
+    d = [np.asarray(t, np.float64) - np.asarray(r, np.float64) for t, r in zip(test_passes, ref_passes,
+                                                                                strict=True)]
+    return combine_passes(d, counts)[1]
 
 
 def water_mask(*results) -> np.ndarray:

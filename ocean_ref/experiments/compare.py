@@ -36,6 +36,15 @@ HEADLINE_METRICS = ("mae", "rmse", "relative_mse", "psnr", "ciede2000_mean", "ci
 DISTANCE_EDGES_M = (0.0, 15.0, 30.0, 60.0, 120.0, 240.0, 1e7)
 INCIDENCE_EDGES_DEG = (0.0, 30.0, 60.0, 75.0, 85.0, 90.0)
 METRICS_JSON_VERSION = 1
+# Samples per pixel of the physical reference when --spp is not given: chosen with
+# `ocean-ref bench compare` so the whole compare of the default scene at 640x360 stays under two
+# minutes on 2 cores (see the benchmark's noise table for what that buys).
+COMPARE_DEFAULT_SPP = 16
+
+
+def default_spp(spp: int | None) -> int:
+    """``spp`` or :data:`COMPARE_DEFAULT_SPP` (``reference.spp`` of a scene is ``ocean-ref render``'s)."""
+    return COMPARE_DEFAULT_SPP if spp is None else int(spp)
 
 
 def parse_experiments(spec) -> list[str]:
@@ -189,7 +198,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     out_dir : str or Path, optional
         Output folder (default ``reports/<scene>/``).
     spp : int, optional
-        Samples per pixel of the physical reference (default the scene's ``reference.spp``).
+        Samples per pixel of the physical reference (default :data:`COMPARE_DEFAULT_SPP`).
     size : "WxH" or (W, H), optional
         Image size (default the scene's camera resolution).
     time : float, optional
@@ -235,7 +244,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
         raise UsageError(f"compare: expected a scene file or Scene, got {type(scene).__name__}")
     names = parse_experiments(experiments)
     wh = parse_size(size) or tuple(sc.camera.resolution)
-    spp = int(sc.reference.spp if spp is None else spp)
+    spp = default_spp(spp)
     if not 1 <= spp <= 1 << 20:
         raise UsageError(f"--spp {spp}: must lie in [1, {1 << 20}]")
     t = float(sc.time.t if time is None else time)

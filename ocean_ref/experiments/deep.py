@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import BASE, Comparison, ExperimentResult, Renders, water_mask, with_base
+from .base import BASE, Comparison, ExperimentResult, Renders, paired_variance, water_mask, with_base
 
 
 def run(r: Renders) -> ExperimentResult:
@@ -27,7 +27,7 @@ def run(r: Renders) -> ExperimentResult:
     water = water_mask(emit, med, matched)
     comps = [
         Comparison("constant deep colour (emitter) vs water medium", emit.rgb, med.rgb,
-                   emit.variance + med.variance, water),
+                   paired_variance(emit.means, med.means, emit.counts), water),
         Comparison("real-time (constant colour) vs physical water medium", g.rgb, med.rgb, med.variance,
                    water),
     ]

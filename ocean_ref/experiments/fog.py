@@ -17,7 +17,7 @@ import numpy as np
 
 from ..analysis.fog import apply_exp2_fog, fit_exp2_fog
 from . import plots
-from .base import BASE, Comparison, ExperimentResult, Figure, Renders, water_mask, with_base
+from .base import BASE, Comparison, ExperimentResult, Figure, Renders, paired_variance, water_mask, with_base
 
 FIT_BINS = 64
 FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho]
@@ -57,17 +57,23 @@ def run(r: Renders) -> ExperimentResult:
     water = water_mask(clear, fogged, g)
     f = np.asarray(g.layers["fog"], np.float64)[..., None]  # the shader's fogFactor per pixel
     L0 = np.asarray(clear.rgb, np.float64)
-    test = np.where(water[..., None], c * (1.0 - f) + L0 * f, L0)
-    var = np.asarray(clear.variance, np.float64) * f * f + np.asarray(fogged.variance, np.float64)
+    def shortcut(L):  # the real-time fog applied to an un-fogged physical image (the sky stays clear)
+        return np.where(water[..., None], c * (1.0 - f) + np.asarray(L, np.float64) * f, L)
+
+    test = shortcut(L0)
+    var = paired_variance([shortcut(m) for m in clear.means], fogged.means, clear.counts)
     d = np.asarray(clear.layers["distance"], np.float64)
 
     fit = _fit_binned(L0, np.asarray(fogged.rgb, np.float64), d, water, (tuple(c), rho))
-    fitted = np.where(water[..., None], apply_exp2_fog(L0, d, fit.colour, fit.density), L0)
+    def fitted_fog(L):
+        return np.where(water[..., None], apply_exp2_fog(L, d, fit.colour, fit.density), L)
+
+    fitted = fitted_fog(L0)
     comps = [
         Comparison(f"exp2 fog (colour ({', '.join(f'{x:.3g}' for x in c)}), density {rho:g}) vs medium",
                    test, fogged.rgb, var, water),
         Comparison(f"best-fit exp2 fog (density {fit.density:.3g}) vs medium", fitted, fogged.rgb,
-                   np.asarray(fogged.variance, np.float64), water),
+                   paired_variance([fitted_fog(m) for m in clear.means], fogged.means, clear.counts), water),
     ]
     dw = d[water]
     if dw.size:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..twin.physical import phong_to_beckmann_alpha
-from .base import BASE, Comparison, ExperimentResult, Renders, water_mask, with_base
+from .base import BASE, Comparison, ExperimentResult, Renders, paired_variance, water_mask, with_base
 
 
 def run(r: Renders) -> ExperimentResult:
@@ -26,8 +26,8 @@ def run(r: Renders) -> ExperimentResult:
     water = water_mask(base, glint, g_on)
     phong = np.asarray(g_on.rgb, np.float64) - np.asarray(g_off.rgb, np.float64)
     test = np.asarray(base.rgb, np.float64) + phong
-    comps = [Comparison(f"Phong n={sh.shininess:g} vs rough dielectric glint", test, glint.rgb,
-                        np.asarray(base.variance) + np.asarray(glint.variance), water)]
+    var = paired_variance([np.asarray(b, np.float64) + phong for b in base.means], glint.means, base.counts)
+    comps = [Comparison(f"Phong n={sh.shininess:g} vs rough dielectric glint", test, glint.rgb, var, water)]
     dphys = np.asarray(glint.rgb, np.float64) - np.asarray(base.rgb, np.float64)
     numbers = {
         "shininess": float(sh.shininess), "ks": float(sh.ks),
