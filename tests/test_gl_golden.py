@@ -10,7 +10,7 @@ import pytest
 from realtime.errors import GLContextError
 from tests import regen_realtime as golden
 
-pytestmark = [pytest.mark.gl, pytest.mark.slow]
+pytestmark = pytest.mark.gl
 
 
 @pytest.fixture(scope="module")

@@ -131,3 +131,12 @@ def test_invisible_frame_draws_only_the_sky(renderer):
     assert np.all(res.layers["mask"] == 0)
     expect = a.environment.lookup(a.camera.pixel_rays())
     assert np.abs(res.rgb - expect).max() <= 1e-3
+
+
+def test_target_cache_is_bounded(renderer):
+    from realtime.gl.renderer import MAX_TARGETS
+
+    for w in range(16, 16 + 3 * MAX_TARGETS):
+        renderer.target((w, 10))
+    assert len(renderer._targets) == MAX_TARGETS
+    assert ((16 + 3 * MAX_TARGETS - 1, 10), True) in renderer._targets

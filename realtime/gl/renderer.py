@@ -67,6 +67,7 @@ FOAM_MODES = {"heuristic": 0, "off": 1, "folding": 2}
 FOG_MODES = {"off": 0, "exp2": 1}
 SPECULAR_MODES = {"off": 0, "phong": 1}
 MAX_WAVES = 64  # the scene's waves.wave_count upper bound
+MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest goes first
 SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
 
 DEFINES = {
@@ -208,6 +209,8 @@ class Renderer:
         key = (size, bool(layers))
         fbo = self._targets.get(key)
         if fbo is None:
+            while len(self._targets) >= MAX_TARGETS:  # a resizing window must not pile up targets
+                self._release_target(self._targets.pop(next(iter(self._targets))))
             texs = [self.ctx.texture(size, 4, dtype="f4") for _ in range(N_ATTACHMENTS if layers else 1)]
             for t in texs:
                 t.filter = (self._mgl.NEAREST, self._mgl.NEAREST)
@@ -215,6 +218,13 @@ class Renderer:
                                        depth_attachment=self.ctx.depth_renderbuffer(size))
             self._targets[key] = fbo
         return fbo
+
+    @staticmethod
+    def _release_target(fbo) -> None:
+        for t in fbo.color_attachments:
+            t.release()
+        fbo.depth_attachment.release()
+        fbo.release()
 
     # ------------------------------------------------------------------------------------------------
     def _texture(self, slot: str, arr: np.ndarray, repeat_y: bool):
@@ -511,10 +521,7 @@ class Renderer:
         for _, t in self._tex.values():
             t.release()
         for f in self._targets.values():
-            for t in f.color_attachments:
-                t.release()
-            f.depth_attachment.release()
-            f.release()
+            self._release_target(f)
         for p in self._programs.values():
             p.release()
         self._sky_vao.release()
