@@ -2,6 +2,15 @@
 
 ``STRATEGIES`` maps the names of :data:`realtime.scene.STRATEGIES` to classes;
 ``make_strategy(name, scene.waves)`` builds one. All share :class:`base.WaveStrategy`.
+
+Decisions (details in the modules):
+
+- arrays are float32 on the per-frame path (``dtype=np.float64`` on request; the GerstnerPerlin
+  shader twin is always float32); wave phases are reduced mod 2 pi in float64 first;
+- the life cycle (:mod:`.lifecycle`) starts in steady state and anchors its death times at the
+  first ``advance``: a strategy switched to at time t neither fades in from zero nor jumps;
+- Gerstner caps ``sum k a`` at ``steepness`` (J >= 1 - Q > 0, no loops) and says so in ``notes``;
+- PerlinNoise normals come from the analytic noise gradient; ``max_amp`` is a proven bound.
 """
 
 from __future__ import annotations
