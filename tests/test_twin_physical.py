@@ -241,3 +241,38 @@ def test_sky_only_frame_renders_the_sky_in_both_modes():
     exp = pixel_integral(fr, env.lookup)
     r = welch_t_test(ref.rgb, ref.variance, ref.dof, exp, variance_floor=1e-12)
     assert r.passed and abs(r.mean_t2 - r.expected_t2) < 0.25 * r.expected_t2, r
+
+
+def test_absorbing_water_medium_leaves_only_the_reflection():
+    # deep_model = medium with no scattering: light that enters the water never comes back, so the
+    # sea is F(theta) L exactly (per sample L with probability F, else 0)
+    sc = flat_scene().with_values(reference__deep_model="medium", water__scattering=[0.0, 0.0, 0.0])
+    fr = flat_sea_frame(sc, environment=constant_env(L_SKY))
+    # F ~ 0.02 near the nadir: 256 spp keep the rare reflections' count from being too skewed for a z
+    ref = render_reference(fr, "physical", spp=256, progress=False)
+
+    def mean_f(d):
+        return fresnel_np(-d[..., 1])[..., None] * L_SKY
+
+    def second_f(d):
+        return fresnel_np(-d[..., 1])[..., None] * L_SKY ** 2
+
+    r, ratio, _, _ = exact_test(ref, mean_f, second_f, fr)
+    assert r.passed and abs(r.mean_t2 - 1.0) < 0.15, r
+    assert 0.8 < ratio < 1.2, ratio
+
+
+def test_physical_update_in_place_equals_a_fresh_build():
+    from ocean_ref.twin import Twin
+    from ocean_ref.twin.flat import swell_frame
+
+    sc = flat_scene(foam="heuristic", specular="phong", shininess=50.0)
+    twin = Twin("auto")
+    twin.render(swell_frame(sc, 0.0), "physical", spp=8, progress=False)
+    moved = twin.render(swell_frame(sc, 1.0), "physical", spp=8, progress=False)
+    assert moved.metadata["scene_updated_in_place"] is True
+    fresh = render_reference(swell_frame(sc, 1.0), "physical", spp=8, progress=False)
+    r = welch_t_test(moved.rgb, moved.variance, moved.dof, fresh.rgb, fresh.variance, fresh.dof,
+                     variance_floor=1e-4 / 8)
+    assert r.passed, r
+    np.testing.assert_allclose(moved.rgb, fresh.rgb, atol=1e-5)  # same seed, same scene: same samples

@@ -111,8 +111,13 @@ def foam_vertex_weight(frame) -> np.ndarray:
 def _shading_key(frame) -> tuple:
     sc = frame.scene
     d = sc.to_dict()
-    return (structure_key(frame), id(frame.environment), str(d["shading"]), str(d["water"]), str(d["sun"]),
+    return (structure_key(frame), str(d["shading"]), str(d["water"]), str(d["sun"]),
             str(d["reference"]), frame.strategy, frame.normal_map is not None)
+
+
+def _same_env(a, b) -> bool:
+    return a is b or (a.rotation == b.rotation and a.data.shape == b.data.shape
+                      and np.array_equal(a.data, b.data))
 
 
 class PhysicalScene:
@@ -203,14 +208,16 @@ class PhysicalScene:
         if sh.foam != "off":
             self.mesh.add_attribute("vertex_foam", 1, self._attr(foam_vertex_weight(frame)))
         d = {"type": "scene", "ocean": self.mesh, "sky": self._sky(frame)}
-        y_min = float(np.min(frame.positions[:, 1]))
+        # below every trough this strategy can make (max_amp bounds |y|), so later frames fit too
+        y_min = min(float(np.min(frame.positions[:, 1])), -abs(float(frame.max_amp)))
         if self.medium_deep:
             # black floor of the water body; its normal points up into the water (its exterior)
             self.floor_y = -float(water.depth) if -float(water.depth) < y_min else y_min - EMITTER_GAP
             fl = {"bsdf": mi.load_dict({"type": "diffuse", "reflectance": 0.0}),
                   "exterior": props["interior"]}
         else:
-            # C eta^2 cancels the 1/eta^2 radiance compression of the transmission (recipes §4 A)
+            # C eta^2 cancels the 1/eta^2 radiance compression of the transmission (recipes §4 A); just
+            # below the lowest trough, so rays refracted near the mesh edge still meet it
             self.floor_y = y_min - EMITTER_GAP
             C = np.asarray(water.deep_colour, np.float64) * relative_eta(frame) ** 2
             fl = {"bsdf": mi.load_dict({"type": "diffuse", "reflectance": 0.0}),
@@ -249,6 +256,7 @@ class PhysicalScene:
             return False
         y_min = float(np.min(frame.positions[:, 1]))
         same = (_shading_key(frame) == self.key and y_min > self.floor_y
+                and _same_env(frame.environment, self.frame.environment)
                 and (not self.fog or tuple(frame.camera.eye) == self.eye))
         if not same:
             self._build(frame)
