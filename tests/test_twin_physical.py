@@ -276,3 +276,15 @@ def test_physical_update_in_place_equals_a_fresh_build():
                      variance_floor=1e-4 / 8)
     assert r.passed, r
     np.testing.assert_allclose(moved.rgb, fresh.rgb, atol=1e-5)  # same seed, same scene: same samples
+
+
+def test_kept_passes_recombine_to_the_reference():
+    fr = flat_sea_frame(flat_scene(), environment=constant_env(L_SKY))
+    ref = render_reference(fr, "physical", spp=12, passes=4, keep_passes=True, progress=False)
+    assert ref.pass_counts == (3, 3, 3, 3) and len(ref.pass_means) == 4 and ref.dof == 3
+    m, v = combine_passes(list(ref.pass_means), list(ref.pass_counts))
+    np.testing.assert_array_equal(m, ref.rgb)
+    np.testing.assert_array_equal(v, ref.variance)
+    # pass k is seed + k: re-rendering pass 2 alone reproduces it
+    again = render_reference(fr, "physical", spp=3, seed=ref.seed + 2, passes=1, progress=False)
+    np.testing.assert_array_equal(again.rgb, ref.pass_means[2])

@@ -47,6 +47,8 @@ class Reference:
     dof: int  # degrees of freedom of the variance estimate (passes - 1; 0 = exact/unknown)
     metadata: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    pass_means: tuple = ()  # per-pass (H, W, 3) means, with ``keep_passes=True`` (physical mode)
+    pass_counts: tuple = ()  # samples of each pass
 
     @property
     def rgb(self) -> np.ndarray:
@@ -118,8 +120,12 @@ class Twin:
         return self.geometry, self.geometry.update(frame)
 
     def render(self, frame, mode: str | None = None, spp: int | None = None, seed: int | None = None,
-               progress: bool = True, passes: int | None = None) -> Reference:
-        """Render ``frame``; ``mode``/``spp``/``seed`` default to ``frame.scene.reference``."""
+               progress: bool = True, passes: int | None = None, keep_passes: bool = False) -> Reference:
+        """Render ``frame``; ``mode``/``spp``/``seed`` default to ``frame.scene.reference``.
+
+        ``keep_passes`` keeps the per-pass means (pass k drawn with seed + k), e.g. for paired
+        comparisons of two configurations rendered with common random numbers.
+        """
         ref = frame.scene.reference
         mode = ref.mode if mode is None else mode
         if mode not in MODES:
@@ -176,8 +182,10 @@ class Twin:
         if mode == "physical":
             meta["deep_model"] = frame.scene.reference.deep_model
             meta["max_depth"] = frame.scene.reference.max_depth
+        kept = (tuple(means), tuple(plan)) if keep_passes and mode == "physical" else ((), ())
         return Reference(layers=layers, mode=mode, spp=meta["spp"], seed=seed, variant=self.variant,
-                         passes=len(plan), dof=dof, metadata=meta, timings=timings)
+                         passes=len(plan), dof=dof, metadata=meta, timings=timings, pass_means=kept[0],
+                         pass_counts=kept[1])
 
 
 def _physical_foam_layer(frame, hits) -> np.ndarray:
@@ -217,7 +225,8 @@ class _progress:
 
 
 def render_reference(frame, mode: str | None = None, spp: int | None = None, seed: int | None = None,
-                     variant: str = "auto", progress: bool = True, passes: int | None = None) -> Reference:
+                     variant: str = "auto", progress: bool = True, passes: int | None = None,
+                     keep_passes: bool = False) -> Reference:
     """Render the Mitsuba reference of ``frame``.
 
     Parameters
@@ -233,9 +242,12 @@ def render_reference(frame, mode: str | None = None, spp: int | None = None, see
         Show a progress bar on stderr.
     passes : int, optional
         Number of passes for the variance estimate (default min(spp, 16)).
+    keep_passes : bool
+        Keep the per-pass means in ``Reference.pass_means`` (physical mode).
 
     Raises
     ------
     VariantError, RenderError, UsageError
     """
-    return Twin(variant).render(frame, mode, spp, seed, progress=progress, passes=passes)
+    return Twin(variant).render(frame, mode, spp, seed, progress=progress, passes=passes,
+                                keep_passes=keep_passes)
