@@ -140,3 +140,20 @@ def test_target_cache_is_bounded(renderer):
         renderer.target((w, 10))
     assert len(renderer._targets) == MAX_TARGETS
     assert ((16 + 3 * MAX_TARGETS - 1, 10), True) in renderer._targets
+
+
+def test_two_contexts_in_one_process_do_not_disturb_each_other(renderer):
+    # a second context becomes current when it is made; the first renderer must still draw correctly
+    from realtime.gl import Renderer, headless_context
+
+    a, b, _ = frames()
+    before = renderer.render(a)
+    ctx2 = headless_context()
+    r2 = Renderer(ctx2)
+    other = r2.render(b)
+    again = renderer.render(a)
+    assert np.array_equal(before.rgb, again.rgb) and before.layers["mask"].mean() > 0.2
+    assert np.array_equal(other.rgb, renderer.render(b).rgb)
+    r2.release()
+    ctx2.release()
+    assert np.array_equal(before.rgb, renderer.render(a).rgb)  # and after the other context is gone

@@ -164,6 +164,7 @@ class Renderer:
 
         self.ctx = ctx
         self._mgl = moderngl
+        self.make_current()
         self.shader_dir = Path(shader_dir) if shader_dir is not None else None
         self._programs: dict[str, object] = {}
         self._targets: dict[tuple[int, int], object] = {}
@@ -181,6 +182,12 @@ class Renderer:
         self._sky_vbo = ctx.buffer(quad.tobytes())
         self._sky_vao = ctx.vertex_array(self.program("sky"), [(self._sky_vbo, "3f", "inCorner")])
 
+    def make_current(self) -> None:
+        """Make this renderer's context current in this thread. Every public method calls it first:
+        with several contexts in one process (a test's own, a capture's, a window's), GL calls go to
+        whichever context is current, and another one may have been made current since."""
+        self.ctx.__enter__()
+
     # ------------------------------------------------------------------------------------------------
     def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0):
         """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``).
@@ -188,6 +195,7 @@ class Renderer:
         ``wave_count`` is the GerstnerPerlin loop length, compiled in as ``WAVE_COUNT`` (one program per
         count; the life cycle keeps the count, so this compiles once per scene).
         """
+        self.make_current()
         key = (name, tuple(varyings), int(wave_count))
         if key not in self._programs:
             fs = None if varyings else f"{name}_fs.glsl"
@@ -205,6 +213,7 @@ class Renderer:
         """The cached float framebuffer of ``size`` (W, H) with a depth buffer: four RGBA32F attachments
         (``layers=True``, see ``LAYOUT``) or only attachment 0, RGB + mask (cheaper: the shaders' other
         outputs have no draw buffer and are dropped)."""
+        self.make_current()
         size = (int(size[0]), int(size[1]))
         key = (size, bool(layers))
         fbo = self._targets.get(key)
@@ -297,6 +306,7 @@ class Renderer:
         DrawError
             The Frame's arrays are inconsistent (shapes, indices out of range, missing normal map).
         """
+        self.make_current()
         self._texture("env", frame.environment.data, repeat_y=False)
         self._texture("foam", frame.foam_texture, repeat_y=True)
         if not frame.visible or frame.indices.size == 0:
@@ -427,6 +437,7 @@ class Renderer:
         The water goes first with the depth test; the skybox follows at depth 1 (its vertex shader puts
         it on the far plane) with depth func <=, so it is shaded only where no water was drawn.
         """
+        self.make_current()
         mgl = self._mgl
         cam = frame.camera
         fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
@@ -459,6 +470,7 @@ class Renderer:
 
     def draw_trivial(self, frame, framebuffer=None, layers: bool = False) -> None:
         """The benchmark's baseline: the same (prepared) mesh with a trivial shader, no sky, no textures."""
+        self.make_current()
         mgl = self._mgl
         cam = frame.camera
         fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
@@ -489,6 +501,7 @@ class Renderer:
         ``layers=False`` reads attachment 0 only (RGB + mask) of the colour-only target (draw with
         ``layers=False`` too).
         """
+        self.make_current()
         W, H = int(size[0]), int(size[1])
         fbo = framebuffer if framebuffer is not None else self.target((W, H), layers)
         atts = range(N_ATTACHMENTS) if layers else range(1)
@@ -514,6 +527,7 @@ class Renderer:
 
     def release(self) -> None:
         """Free every GL object this renderer made (the context stays)."""
+        self.make_current()
         for v in self._vaos.values():
             v.release()
         for b in self._bufs.values():
