@@ -157,3 +157,14 @@ def test_two_contexts_in_one_process_do_not_disturb_each_other(renderer):
     r2.release()
     ctx2.release()
     assert np.array_equal(before.rgb, renderer.render(a).rgb)  # and after the other context is gone
+
+
+def test_skybox_faces_are_rotations_onto_the_six_axes():
+    from realtime.gl.renderer import FACE_ROTATIONS
+
+    axes = {"+x": (1, 0, 0), "-x": (-1, 0, 0), "+y": (0, 1, 0), "-y": (0, -1, 0), "+z": (0, 0, 1),
+            "-z": (0, 0, -1)}
+    assert set(FACE_ROTATIONS) == set(axes)
+    for k, R in FACE_ROTATIONS.items():
+        assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0), k
+        assert np.array_equal(R @ [0, 0, 1], axes[k]), k  # the quad's normal goes to the face's axis

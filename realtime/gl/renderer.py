@@ -94,15 +94,16 @@ N_ATTACHMENTS = 4
 LAYER_NAMES = ("P", "N", "foam", "fresnel", "fog", "distance", "mask")
 
 # The six skybox faces as rotations of the shared +Z quad: +X, -X, +Y, -Y, +Z, -Z.
+# Each entry: the images of the quad's x, y and z axes (the quad lies on z = 1, so the third is the face's
+# outward direction); they become the columns of the face's rotation.
 _FACES = {
-    "+x": ((0, 0, 1), (0, 1, 0), (-1, 0, 0)),
-    "-x": ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
-    "+y": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
-    "-y": ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
+    "+x": ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
+    "-x": ((0, 0, 1), (0, 1, 0), (-1, 0, 0)),
+    "+y": ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
+    "-y": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
     "+z": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
     "-z": ((-1, 0, 0), (0, 1, 0), (0, 0, -1)),
 }
-# columns of each matrix: images of quad x, quad y, quad z (the quad lies on z = 1)
 FACE_ROTATIONS = {k: np.array(v, np.float64).T for k, v in _FACES.items()}
 
 
