@@ -14,6 +14,7 @@ fewer rounds and frames).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -69,8 +70,10 @@ def _jobs(n: int):
 
 
 def main(quick: bool = False) -> dict:
-    """Run the benchmark, print a table, return ``{size: {row: {ms, ns_per_vertex, ratio}}}``."""
+    """Run the benchmark, print a table, return ``{size: {row: {ms, cpu_ms, ns_per_vertex, ratio,
+    cpu_ratio, rounds_ms}}, "loadavg_1min": {...}}``."""
     rounds, frames = (2, 8) if quick else (5, 30)
+    load_before = os.getloadavg()[0]
     results: dict = {}
     for n in (128, 256):
         jobs = _jobs(n)
@@ -88,11 +91,16 @@ def main(quick: bool = False) -> dict:
                           "ratio": ms / base, "cpu_ratio": cpu / base_cpu if base_cpu > 0 else float("nan"),
                           "rounds_ms": [float(w) for w, _ in vals]}
         results[f"{n}x{n}"] = rows
+    load = (load_before, os.getloadavg()[0])
+    results["loadavg_1min"] = {"before": load[0], "after": load[1], "cpus": os.cpu_count()}
     print(f"strategies: per-frame update, median of {rounds} rounds x {frames} frames "
-          f"(default [waves]: 8 waves, 4 octaves, 256^2 normal map)")
+          f"(default [waves]: 8 waves, 4 octaves, 256^2 normal map); load average "
+          f"{load[0]:.1f} -> {load[1]:.1f} on {os.cpu_count()} CPUs")
     print(f"{'grid':>8} {'row':<48} {'ms/frame':>9} {'ns/vertex':>10} {'x baseline':>11} "
           f"{'cpu ms':>8}")
     for size, rows in results.items():
+        if size == "loadavg_1min":
+            continue
         for name, r in rows.items():
             print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f} "
                   f"{r['cpu_ms']:8.3f}")
