@@ -66,7 +66,9 @@ def test_bad_size_exits_2(repo_root, tmp_path, size):
     assert not (tmp_path / "x.exr").exists()
 
 
-def test_bad_strategy_and_bad_set_exit_2(repo_root, tmp_path):
+def test_bad_strategy_time_and_set_exit_2(repo_root, tmp_path):
+    p = run("capture", "scenes/sines.toml", "--out", str(tmp_path / "x.exr"), "--time", "-1", cwd=repo_root)
+    assert p.returncode == 2 and "--time" in p.stderr
     p = run("capture", "scenes/sines.toml", "--out", str(tmp_path / "x.exr"), "--strategy", "tsunami",
             cwd=repo_root)
     assert p.returncode == 2 and "tsunami" in p.stderr

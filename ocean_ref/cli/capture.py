@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import sys
 import time
@@ -92,6 +93,8 @@ def capture_cmd(
     from realtime.ocean import build_frame
 
     wh = parse_size(size) if size is not None else None
+    if time_ is not None and not (math.isfinite(time_) and time_ >= 0.0):
+        raise UsageError(f"--time must be a finite number of seconds >= 0 (got {time_!r})")
     overrides = list(set_ or [])
     if strategy is not None:
         if strategy not in STRATEGIES:
