@@ -46,7 +46,7 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
           f"< {TARGET_S:.0f} s: {'met' if wall < TARGET_S else 'NOT met'})")
     print(f"renders: {tm['realtime_renders']} real-time, {tm['reference_renders']} reference")
 
-    print(f"\n{'comparison':<58} {'MAE':>8} {'noise':>8} {'noise<MAE':>9} {'RMSE-noise':>10}")
+    print(f"\n{'comparison':<50} {'MAE':>8} {'noise':>8} {'median':>8} {'noise<MAE':>9} {'RMSE-noise':>10}")
     noise_rows = []
     for name, e in res.metrics["experiments"].items():
         for c in e["comparisons"]:
@@ -56,9 +56,11 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
             ok = c["noise_sigma"] < m["mae"]
             noise_rows.append({"experiment": name, "comparison": c["label"], "mae": m["mae"],
                                "noise_sigma": c["noise_sigma"], "noise_below_mae": ok,
+                               "noise_sigma_median": m.get("noise_sigma_median"),
                                "rmse_noise_corrected": m.get("rmse_noise_corrected")})
-            print(f"{(name + ': ' + c['label'])[:58]:<58} {m['mae']:8.4f} {c['noise_sigma']:8.4f} "
-                  f"{'yes' if ok else 'NO':>9} {m.get('rmse_noise_corrected', float('nan')):10.4f}")
+            print(f"{(name + ': ' + c['label'])[:50]:<50} {m['mae']:8.4f} {c['noise_sigma']:8.4f} "
+                  f"{m.get('noise_sigma_median', float('nan')):8.4f} {'yes' if ok else 'NO':>9} "
+                  f"{m.get('rmse_noise_corrected', float('nan')):10.4f}")
     smallest = min((r["mae"] for r in noise_rows), default=None)
     out = {"scene": SCENE.stem, "size": list(size), "spp": used_spp, "wall_s": wall, **tm,
            "shares": {s: tm[s] / tm["total"] for s in stages}, "target_s": TARGET_S,

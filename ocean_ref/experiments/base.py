@@ -125,13 +125,13 @@ class Renders:
         Physical renders are :class:`PhysicalPasses`: the passes are kept, with the pass ``k`` of every
         configuration drawn with the same sampler seed ``seed + k`` (common random numbers), so the
         variance of a *difference* of two renders is estimated from the paired passes
-        (:func:`paired_variance`) instead of summing two variances that are strongly correlated
-        (the sky's sun reflected by the water is the same path in both).
+        (:func:`paired_variance`), which includes their covariance, instead of summing two variances
+        as if the renders were independent.
         """
         values = self._normal(values)
         k = (mode, *_key(values))
         if k not in self._ref:
-            from ..twin.render import Twin, combine_passes, pass_plan
+            from ..twin.render import Twin
 
             what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
             self.say(f"reference render ({mode}{'' if mode == 'matched' else f', {self.spp} spp'}) {what}")
@@ -142,19 +142,9 @@ class Renders:
             if mode == "matched":
                 self._ref[k] = self._twin.render(frame, mode="matched", progress=False)
             else:
-                plan = pass_plan(self.spp)
-                first = self._twin.render(frame, mode="physical", spp=plan[0], seed=self.seed, passes=1,
-                                          progress=False)
-                means = [np.asarray(first.rgb, np.float32)]
-                means += [self._twin.physical.render_pass(n, self.seed + i) for i, n in enumerate(plan) if i]
-                rgb, var = combine_passes(means, plan)
-                if not np.isfinite(rgb).all():
-                    from ..errors import RenderError
-
-                    raise RenderError(f"physical render ({what}) produced non-finite pixels")
-                layers = dict(first.layers)
-                layers["RGB"], layers["variance"] = rgb, var
-                self._ref[k] = PhysicalPasses(layers, means, plan)
+                r = self._twin.render(frame, mode="physical", spp=self.spp, seed=self.seed, progress=False,
+                                      keep_passes=True)
+                self._ref[k] = PhysicalPasses(r.layers, list(r.pass_means), list(r.pass_counts))
             self.timings.reference += time.perf_counter() - t0
             self.timings.reference_renders += 1
         return self._ref[k]
@@ -182,7 +172,8 @@ def paired_variance(test_passes: list, ref_passes: list, counts: list) -> np.nda
 
     With pass means ``d_k = t_k - r_k`` of ``n_k`` samples, the between-pass estimate
     ``sum n_k (d_k - d)^2 / ((K - 1) N)`` (as the twin's :func:`~ocean_ref.twin.render.combine_passes`)
-    includes the covariance of the two sides, which common random numbers make large and positive.
+    includes the covariance of the two sides (positive where common random numbers make the two
+    renders take the same paths).
     """
     from ..twin.render import combine_passes
 

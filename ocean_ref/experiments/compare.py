@@ -143,7 +143,7 @@ def _clean(x):
     return str(x)
 
 
-def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErrors:
+def _measure(c: Comparison, distance, incidence, full: bool = True, flip_exposure=None) -> M.PairErrors:
     """Fill ``c.metrics``, ``c.bands`` and ``c.noise_sigma``; returns the pair (its maps).
 
     ``full=False`` (secondary comparisons) leaves out HDR-FLIP and the band tables, the costly parts
@@ -151,7 +151,7 @@ def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErr
     """
     var = None if c.variance is None else np.maximum(np.asarray(c.variance, np.float64), 0.0)
     pair = M.PairErrors(np.asarray(c.test, np.float64), np.asarray(c.reference, np.float64), var,
-                        nan_policy="raise")
+                        nan_policy="raise", flip_exposure=flip_exposure)
     names = [n for n in HEADLINE_METRICS if full or n != "hdr_flip"]
     names += ["outside_noise_fraction"] if var is not None else []
     c.metrics = {n: pair.metric(n, c.mask, empty="none") for n in names}
@@ -166,7 +166,11 @@ def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErr
         band_mask = c.mask & (np.asarray(distance) > 0 if distance is not None else True)
         c.bands = M.band_table(pair, bands, mask=band_mask)
     if var is not None and c.mask.any():
-        c.noise_sigma = float(np.mean(np.sqrt(var[c.mask])))
+        sig = np.sqrt(var[c.mask])
+        c.noise_sigma = float(np.mean(sig))
+        # the path tracer's noise is heavy-tailed (sun glints: a lobe choice between the sun and the
+        # deep water): the median pixel says what most of the image carries
+        c.metrics["noise_sigma_median"] = float(np.median(sig))
         # E[(t - r)^2] = e^2 + var per pixel and channel: the mean squared error less the mean variance
         # estimates the error of the term itself, free of the reference noise; the mean signed error
         # (bias) averages the noise out (its standard error is sqrt(sum var) / n)
@@ -176,13 +180,6 @@ def _measure(c: Comparison, distance, incidence, full: bool = True) -> M.PairErr
         c.metrics["mean_signed_error"] = float(np.mean(d))
         c.metrics["mean_signed_error_stderr"] = float(np.sqrt(np.sum(v)) / v.size)
     return pair
-
-
-def _incidence(res: ExperimentResult, renders: Renders):
-    if res.incidence_deg is not None:
-        return res.incidence_deg
-    ref = renders.reference("matched", **BASE)
-    return M.incidence_angle_deg(ref.layers["N"], ref.layers["P"], renders.frame.camera.eye)
 
 
 def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: float | None = None,
@@ -257,21 +254,9 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
 
     timings = Timings()
     renders = Renders(sc, wh, t, spp, progress=progress, variant=variant, timings=timings)
-    results: list[ExperimentResult] = []
-    pairs: dict[str, M.PairErrors] = {}
-    for name in names:
-        renders.say(f"experiment {name}")
-        res = EXPERIMENTS[name](renders)
-        t0 = clock()
-        inc = _incidence(res, renders)
-        for i, c in enumerate(res.comparisons):
-            p = _measure(c, res.distance, inc, full=i == 0)
-            if i == 0:
-                pairs[name] = p
-        timings.metrics += clock() - t0
-        results.append(res)
-
-    # the scene as configured, both sides: realtime.exr / reference.exr / error.exr
+    # the scene as configured, both sides (realtime.exr / reference.exr / error.exr), first: its
+    # HDR-FLIP exposure range (FLIP's automatic one) is then fixed for every comparison of the run, so
+    # FLIP values are comparable across experiments (and a glint does not add exposures per pair)
     g = renders.realtime()
     ref = renders.reference(sc.reference.mode)
     t0 = clock()
@@ -279,10 +264,25 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     overall = Comparison(f"real-time as configured vs reference {sc.reference.mode}", g.rgb, ref.rgb,
                          None if sc.reference.mode == "matched" else ref.variance, everywhere)
     base_ref = renders.reference("matched", **BASE)
-    overall_pair = _measure(overall, base_ref.layers["distance"],
-                            M.incidence_angle_deg(base_ref.layers["N"], base_ref.layers["P"],
-                                                  renders.frame.camera.eye))
+    base_inc = M.incidence_angle_deg(base_ref.layers["N"], base_ref.layers["P"], renders.frame.camera.eye)
+    overall_pair = _measure(overall, base_ref.layers["distance"], base_inc)
+    fp = overall_pair.flip_parameters or {}
+    flip_exposure = (fp["start_exposure"], fp["stop_exposure"]) if "start_exposure" in fp else None
     timings.metrics += clock() - t0
+
+    results: list[ExperimentResult] = []
+    pairs: dict[str, M.PairErrors] = {}
+    for name in names:
+        renders.say(f"experiment {name}")
+        res = EXPERIMENTS[name](renders)
+        t0 = clock()
+        inc = res.incidence_deg if res.incidence_deg is not None else base_inc
+        for i, c in enumerate(res.comparisons):
+            p = _measure(c, res.distance, inc, full=i == 0, flip_exposure=flip_exposure)
+            if i == 0:
+                pairs[name] = p
+        timings.metrics += clock() - t0
+        results.append(res)
 
     # verdicts and tolerances
     violations: list[str] = []
@@ -319,6 +319,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
                     "bands": overall.bands},
         "experiments": exp_json,
         "band_edges": {"distance_m": list(DISTANCE_EDGES_M), "incidence_deg": list(INCIDENCE_EDGES_DEG)},
+        "hdr_flip_exposure": list(flip_exposure) if flip_exposure else None,
     })
 
     # files
