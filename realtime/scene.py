@@ -142,6 +142,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "noise_scale": _k("float", 0.05, "spatial frequency of the first noise octave (1/m)", 1e-6, 1e3),
         "noise_speed": _k("float", 0.3, "speed of the noise along its time axis (1/s)", 0.0, 1e3),
         "normal_map_size": _k("int", 256, "GerstnerPerlin normal map size (texels)", 8, 4096),
+        "normal_map_feature": _k("float", 1.0, "noise feature size of the normal map (texels): 1 = the "
+                                 "thesis' per-texel noise with a new layer every millisecond; > 1 = "
+                                 "smooth bumps evolving at noise_speed", 1.0, 256.0),
         "normal_map_tile": _k("float", 16.0, "world size of one normal-map tile (m)", 0.01, 1e4),
         "dispersion": _k("str", "deep", "dispersion relation: deep water omega = sqrt(g k), or the "
                          "thesis' own time term", choices=("deep", "thesis")),

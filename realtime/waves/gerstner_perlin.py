@@ -102,9 +102,10 @@ class GerstnerPerlin(WaveStrategy):
 
     def normal_map(self, t: float) -> np.ndarray:
         """(S, S, 3) float32 normal map packed to [0, 1] (cached per integer millisecond)."""
-        key = (int(self.cfg.normal_map_size), time_ms(t))
+        feature = float(getattr(self.cfg, "normal_map_feature", 1.0))
+        key = (int(self.cfg.normal_map_size), time_ms(t), feature)
         if key != self._map_key:
-            self._map = normal_map(key[0], t)
+            self._map = normal_map(key[0], t, feature, float(self.cfg.noise_speed))
             self._map.flags.writeable = False
             self._map_key = key
         return self._map

@@ -30,6 +30,13 @@ noise units (heights in [-1, 1]), not metric slopes; the fragment shader scales 
 ``bumpyness``. Since t_ms advances by ~16 per frame at 60 fps, every frame gets an independent
 noise layer — the thesis' shimmering detail.
 
+Smooth variant (``waves.normal_map_feature`` F > 1, an extension): the rotated texel inputs are
+divided by F, so a noise feature spans F texels, and the time input is continuous,
+``z = t * noise_speed``, so the bumps evolve instead of shimmering; eq. 4 keeps the map periodic (its
+proof only uses that the four calls take the offsets (i - S), (j - S)). The height differences are
+multiplied by F (slope per feature rather than per texel) so ``bumpyness`` means about the same in
+both variants. F = 1 is the thesis' map exactly.
+
 References
 ----------
 Thesis §5.2.5 (OceanApp GerstnerPerlinStrategy); K. Perlin, "Improving Noise" (2002).
@@ -115,17 +122,53 @@ def height_map(S: int, t_ms: int, i=None, j=None) -> np.ndarray:
                       np.float32(S), np.float32(S))
 
 
-def normals_from_heights(H: np.ndarray) -> np.ndarray:
-    """Step 4: unit normals (S, S, 3) from the height map with wrap-around differences."""
+@lru_cache(maxsize=2)
+def _smooth_points(S: int, feature: float):
+    """The smooth variant's texel inputs, prepared once per (size, feature) for every z."""
+    from realtime.noise import SlicePoints
+
+    i, j = np.meshgrid(np.arange(S, dtype=np.float32), np.arange(S, dtype=np.float32), indexing="ij")
+    x, y = _rotated(i, j, S)
+    return SlicePoints(x / np.float32(feature), y / np.float32(feature), np.float32), i, j
+
+
+def smooth_height_map(S: int, z: float, feature: float, i=None, j=None) -> np.ndarray:
+    """Tileable heights (S, S) float32 of features ``feature`` texels wide at continuous time ``z``.
+
+    With index arrays ``i``, ``j`` (any integers, e.g. S to check the period) it evaluates those
+    texels pointwise instead.
+    """
+    if i is None:
+        pts, i, j = _smooth_points(int(S), float(feature))
+        n = pts.evaluate(float(z), False).reshape(4, S, S)
+    else:
+        i, j = (a.astype(np.float32) for a in np.broadcast_arrays(np.asarray(i), np.asarray(j)))
+        x, y = _rotated(i, j, S)
+        n = perlin3_slice(x / np.float32(feature), y / np.float32(feature), float(z),
+                          dtype=np.float32).reshape((4,) + i.shape)
+    return tile_blend(n[0], n[1], n[2], n[3], i, j, np.float32(S), np.float32(S))
+
+
+def normals_from_heights(H: np.ndarray, gain: float = 1.0) -> np.ndarray:
+    """Step 4: unit normals (S, S, 3) from the height map with wrap-around differences (x ``gain``)."""
     nx = H - np.roll(H, 1, axis=0)  # H[i][j] - H[i-1][j]
     ny = H - np.roll(H, -1, axis=1)  # H[i][j] - H[i][j+1]
+    if gain != 1.0:
+        nx *= np.float32(gain)
+        ny *= np.float32(gain)
     inv = 1 / np.sqrt(nx * nx + ny * ny + 1)
     return np.stack([nx * inv, ny * inv, inv], -1)
 
 
-def normal_map(S: int, t: float) -> np.ndarray:
-    """The packed normal map (S, S, 3) float32 in [0, 1] at time ``t`` seconds (steps 1-4)."""
-    N = normals_from_heights(height_map(S, time_ms(t)))
+def normal_map(S: int, t: float, feature: float = 1.0, speed: float = 0.0) -> np.ndarray:
+    """The packed normal map (S, S, 3) float32 in [0, 1] at time ``t`` seconds (steps 1-4).
+
+    ``feature`` > 1 selects the smooth variant (features ``feature`` texels wide, time ``t * speed``).
+    """
+    if feature > 1.0:
+        N = normals_from_heights(smooth_height_map(S, t * speed, feature), gain=feature)
+    else:
+        N = normals_from_heights(height_map(S, time_ms(t)))
     N += 1
     N *= 0.5
     return N.astype(np.float32, copy=False)
