@@ -71,3 +71,16 @@ def test_judge_rule_on_known_differences():
     m2[:, :2] = 1  # 2 % of the coverage differs -> fails
     ok, s = golden.judge(ref, m2, ref, mask, b)
     assert not ok and s["mask_mismatch"] == pytest.approx(0.02)
+
+
+def test_bounds_overrides_need_a_reason(tmp_path):
+    t = tmp_path / "tol.toml"
+    t.write_text("[golden.realtime]\nmean_abs = 1e-3\np99 = 1e-2\nmask_mismatch = 1e-3\n"
+                 "[golden.realtime.storm]\np99 = 5e-2\nreason = \"spray\"\n"
+                 "[golden.realtime.calm]\np99 = 1.0\n")
+    assert golden.bounds("sines", t) == golden.Bounds(1e-3, 1e-2, 1e-3, "")
+    assert golden.bounds("storm", t) == golden.Bounds(1e-3, 5e-2, 1e-3, "spray")
+    with pytest.raises(ValueError, match=r"\[golden\.realtime\.calm\] overrides a bound without a reason"):
+        golden.bounds("calm", t)
+    # the shipped file states every default bound
+    assert golden.bounds("sines") == golden.Bounds(2e-3, 2e-2, 3e-3, "")
