@@ -19,23 +19,28 @@ import numpy as np
 
 from .gl.renderer import Renderer, RenderResult
 
-_RENDERER: Renderer | None = None
+_RENDERERS: dict[str, Renderer] = {}
 
 
-def shared_renderer() -> Renderer:
-    """A process-wide renderer on a headless EGL context, made on first use.
+def shared_renderer(env_lookup: str = "equirect") -> Renderer:
+    """A process-wide renderer on one headless EGL context, made on first use (one per env lookup mode,
+    all on the same context).
 
     Raises
     ------
     GLContextError
         No EGL context can be created.
     """
-    global _RENDERER
-    if _RENDERER is None:
-        from .gl.context import headless_context
+    r = _RENDERERS.get(env_lookup)
+    if r is None:
+        if _RENDERERS:
+            ctx = next(iter(_RENDERERS.values())).ctx
+        else:
+            from .gl.context import headless_context
 
-        _RENDERER = Renderer(headless_context())
-    return _RENDERER
+            ctx = headless_context()
+        r = _RENDERERS[env_lookup] = Renderer(ctx, env_lookup=env_lookup)
+    return r
 
 
 def downsample(result: RenderResult, k: int) -> RenderResult:

@@ -66,7 +66,24 @@ def test_bad_size_exits_2(repo_root, tmp_path, size):
     assert not (tmp_path / "x.exr").exists()
 
 
+@pytest.mark.gl
+def test_capture_with_the_cube_map_route(gl, repo_root, tmp_path):
+    from realtime.exr import read_exr
+
+    out = tmp_path / "cube.exr"
+    p = run("capture", "scenes/calm.toml", "--out", str(out), "--size", "64x36", "--env-lookup", "cube",
+            cwd=repo_root)
+    assert p.returncode == 0, p.stderr
+    img = read_exr(out)
+    assert img.metadata["env_lookup"] == "cube" and img.layers["RGB"].shape == (36, 64, 3)
+    sky = img.layers["mask"] == 0
+    assert sky.any() and img.layers["RGB"][sky].mean() > 0.05
+
+
 def test_bad_strategy_time_and_set_exit_2(repo_root, tmp_path):
+    p = run("capture", "scenes/sines.toml", "--out", str(tmp_path / "x.exr"), "--env-lookup", "sphere",
+            cwd=repo_root)
+    assert p.returncode == 2 and "--env-lookup" in p.stderr
     p = run("capture", "scenes/sines.toml", "--out", str(tmp_path / "x.exr"), "--time", "-1", cwd=repo_root)
     assert p.returncode == 2 and "--time" in p.stderr
     p = run("capture", "scenes/sines.toml", "--out", str(tmp_path / "x.exr"), "--strategy", "tsunami",

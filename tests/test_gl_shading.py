@@ -294,3 +294,32 @@ def test_bump_normal_map_lookup_matches_numpy_at_the_gl_hit_points(renderer, cen
     assert near.sum() > 0.2 * W * H
     err = np.abs(res.layers["N"] - Nb).max(-1)
     assert err[near].max() <= 1e-4, f"max |N_gl - N_numpy| near the camera = {err[near].max():.2e}"
+
+
+def test_cube_map_route_converges_to_the_equirect_lookup(renderer):
+    # the thesis' texCube route: faces resampled from the equirect; its error is that resampling and
+    # shrinks with the face size (recipes §2: 4e-4 at 256² on a smooth sky)
+    from realtime.gl import Renderer
+
+    errs = {}
+    for S in (128, 256):
+        r = Renderer(renderer.ctx, env_lookup="cube", cube_size=S)
+        worst = 0.0
+        for eye, target, fov in CAMERAS:
+            cam = CameraState(eye, target, (0.0, 1.0, 0.0), fov, 0.1, 5000.0, W, H)
+            env = EnvMap(smooth_env().data, 37.0)
+            frame = dataclasses.replace(flat_frame(scene(), env, cam), visible=False)
+            worst = max(worst, float(np.abs(r.render(frame).rgb - env.lookup(cam.pixel_rays())).max()))
+        sc = scene(fresnel="power", fresnel_power=0.0, foam="off", fog="off", specular="off")
+        frame = flat_frame(sc, smooth_env())
+        res = r.render(frame)
+        d, _ = plane_hits(frame.camera)
+        water = res.layers["mask"] == 1
+        mirror = np.abs(res.rgb[water] - smooth_env().lookup(d * [1.0, -1.0, 1.0])[water]).max()
+        errs[S] = max(worst, float(mirror))
+        r.release()
+    assert errs[256] <= 5e-4, errs
+    assert errs[256] < 0.7 * errs[128], errs  # converges with the face size
+    assert errs[128] > 1e-4  # and really is the resampled route (the equirect one is exact to ~1e-6)
+    with pytest.raises(ValueError, match="env_lookup must be one of equirect, cube"):
+        Renderer(renderer.ctx, env_lookup="sphere")

@@ -84,12 +84,16 @@ def capture_cmd(
                                                     "(default: the scene's shading.supersample)")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value "
                                                    "(repeatable)")] = None,
+    env_lookup: Annotated[str, typer.Option("--env-lookup", help="sky lookup: equirect (Mitsuba's "
+                                            "mapping, as the comparison uses) | cube (the thesis' cube "
+                                            "map resampled from it)")] = "equirect",
 ) -> None:
     """Render SCENE headless and write a linear EXR (layers RGB, P, N, foam, fresnel, fog, distance,
     mask) and a tone-mapped sRGB PNG preview. Paths written go to stdout, progress to stderr."""
     from realtime.capture import capture, shared_renderer
     from realtime.exr import tonemap_srgb, write_exr, write_png
     from realtime.gl.context import renderer_string
+    from realtime.gl.renderer import ENV_LOOKUPS
     from realtime.ocean import build_frame
 
     wh = parse_size(size) if size is not None else None
@@ -106,17 +110,20 @@ def capture_cmd(
         raise UsageError(f"--supersample must be in [1, 16] (got {k})")
     if out.suffix.lower() != ".exr":
         raise UsageError(f"--out must name an .exr file (got {str(out)!r})")
-    r = shared_renderer()  # first: no EGL fails before any work
+    if env_lookup not in ENV_LOOKUPS:
+        raise UsageError(f"--env-lookup must be one of {' | '.join(ENV_LOOKUPS)} (got {env_lookup!r})")
+    r = shared_renderer(env_lookup)  # first: no EGL fails before any work
     t0 = time.perf_counter()
     frame = build_frame(sc, t=time_, size=wh)
     t1 = time.perf_counter()
     res = capture(frame, supersample=k, renderer=r)
     t2 = time.perf_counter()
     print(f"capture: {sc.name} t={frame.time:g}s strategy={frame.strategy} {frame.camera.width}x"
-          f"{frame.camera.height} supersample={k}: frame {t1 - t0:.2f}s, render {t2 - t1:.2f}s "
-          f"({renderer_string(r.ctx)})", file=sys.stderr)
+          f"{frame.camera.height} supersample={k} env={env_lookup}: frame {t1 - t0:.2f}s, "
+          f"render {t2 - t1:.2f}s ({renderer_string(r.ctx)})", file=sys.stderr)
     meta = capture_metadata(sc, frame, supersample=k, renderer=renderer_string(r.ctx),
                             command=" ".join(["ocean-ref"] + sys.argv[1:]))
+    meta["env_lookup"] = env_lookup
     layers = res.exr_layers()
     write_exr(out, {n: layers[n] for n in EXR_LAYERS}, meta)
     png = out.with_suffix(".png")

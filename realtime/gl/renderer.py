@@ -67,6 +67,7 @@ FOAM_MODES = {"heuristic": 0, "off": 1, "folding": 2}
 FOG_MODES = {"off": 0, "exp2": 1}
 SPECULAR_MODES = {"off": 0, "phong": 1}
 MAX_WAVES = 64  # the scene's waves.wave_count upper bound
+ENV_LOOKUPS = ("equirect", "cube")
 MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest goes first
 SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
 
@@ -158,13 +159,23 @@ class Renderer:
         :func:`realtime.gl.wrap_context`).
     shader_dir : Path, optional
         Folder of the ``.glsl`` files (default ``realtime/shaders``).
+    env_lookup : {"equirect", "cube"}
+        How the sky and the reflections read the environment: the equirect map in Mitsuba's mapping
+        (default; what the comparison with the twin uses), or the thesis' cube map resampled from it
+        (:mod:`realtime.gl.cubemap`) with ``cube_size`` texels per face edge (default: the map's height).
     """
 
-    def __init__(self, ctx, shader_dir: str | Path | None = None):
+    def __init__(self, ctx, shader_dir: str | Path | None = None, env_lookup: str = "equirect",
+                 cube_size: int | None = None):
         import moderngl
 
+        if env_lookup not in ENV_LOOKUPS:
+            raise ValueError(f"env_lookup must be one of {', '.join(ENV_LOOKUPS)} (got {env_lookup!r})")
         self.ctx = ctx
         self._mgl = moderngl
+        self.env_lookup = env_lookup
+        self.cube_size = cube_size
+        self._defines = {**DEFINES, "ENV_CUBE": int(env_lookup == "cube")}
         self.make_current()
         self.shader_dir = Path(shader_dir) if shader_dir is not None else None
         self._programs: dict[str, object] = {}
@@ -200,7 +211,7 @@ class Renderer:
         key = (name, tuple(varyings), int(wave_count))
         if key not in self._programs:
             fs = None if varyings else f"{name}_fs.glsl"
-            defines = {**DEFINES, "WAVE_COUNT": int(wave_count)}
+            defines = {**self._defines, "WAVE_COUNT": int(wave_count)}
             self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=defines,
                                                 varyings=varyings, search=self.shader_dir)
         return self._programs[key]
@@ -262,6 +273,24 @@ class Renderer:
         self._tex[slot] = (arr, tex)
         return tex
 
+    def _cube(self, env):
+        """The sky's cube map, built and uploaded once per environment map (``cubemap.cube_faces``)."""
+        old = self._tex.get("cube")
+        if old is not None and old[0] is env:
+            return old[1]
+        from .cubemap import cube_faces
+
+        faces = cube_faces(env, self.cube_size)
+        S = faces.shape[1]
+        rgba = np.concatenate([faces, np.ones(faces.shape[:3] + (1,), np.float32)], axis=-1)
+        if old is not None:
+            old[1].release()
+        tex = self.ctx.texture_cube((S, S), 4, rgba.tobytes(), dtype="f4")
+        tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+        self.ctx.enable_direct(0x884F)  # GL_TEXTURE_CUBE_MAP_SEAMLESS: filter across face edges
+        self._tex["cube"] = (env, tex)
+        return tex
+
     def _buffer(self, name: str, arr: np.ndarray, dtype=np.float32) -> bool:
         """Write ``arr`` into the named buffer (in place if the size is unchanged); True if reallocated."""
         data = np.ascontiguousarray(arr, dtype=dtype)
@@ -308,7 +337,10 @@ class Renderer:
             The Frame's arrays are inconsistent (shapes, indices out of range, missing normal map).
         """
         self.make_current()
-        self._texture("env", frame.environment.data, repeat_y=False)
+        if self.env_lookup == "cube":
+            self._cube(frame.environment)
+        else:
+            self._texture("env", frame.environment.data, repeat_y=False)
         self._texture("foam", frame.foam_texture, repeat_y=True)
         if not frame.visible or frame.indices.size == 0:
             self._index_count = 0
@@ -393,6 +425,7 @@ class Renderer:
         env = frame.environment
         H, W = env.data.shape[:2]
         _set(prog, "envEq", 0)
+        _set(prog, "envCube", 3)
         _set(prog, "envSize", (float(W), float(H)))
         _write_mat(prog, "envToLocal", env.to_world.T)  # local = to_world^T d
 
@@ -425,7 +458,10 @@ class Renderer:
                 u.write(a[: u.array_length].tobytes())
 
     def _bind_textures(self) -> None:
-        self._tex["env"][1].use(0)
+        if self.env_lookup == "cube":
+            self._tex["cube"][1].use(3)
+        else:
+            self._tex["env"][1].use(0)
         self._tex["foam"][1].use(1)
         if "normal" in self._tex:
             self._tex["normal"][1].use(2)

@@ -16,3 +16,17 @@ vec3 env_equirect(vec3 d) {
     float t = (th * (envSize.y - 1.0) + 0.5) / envSize.y;
     return textureLod(envEq, vec2(u, t), 0.0).rgb;
 }
+
+// The sky radiance along a world direction: the equirect lookup above (ENV_CUBE 0, what the comparison
+// with Mitsuba uses), or the thesis' route (ENV_CUBE 1): a cube map resampled from the same equirect on
+// the CPU (realtime.gl.cubemap), looked up with texCube -- its one extra bilinear resampling is the error.
+#if ENV_CUBE
+uniform samplerCube envCube;
+vec3 env_lookup(vec3 d) {
+    return textureLod(envCube, d, 0.0).rgb;
+}
+#else
+vec3 env_lookup(vec3 d) {
+    return env_equirect(d);
+}
+#endif

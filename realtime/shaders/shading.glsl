@@ -25,7 +25,7 @@ void shade(vec3 P, vec3 N, vec2 uv, float foamFactor, float fogExponent) {
     float cos_i = max(-dot(I, N), 0.0);
     // reflection of the sky; transmission is not traced: the deep water is a constant colour
     vec3 R = reflect(I, N);
-    vec3 reflected = env_equirect(R);
+    vec3 reflected = env_lookup(R);
     float F = fresnel_factor(cos_i);
     vec3 colour = mix(deepColour, reflected, F);
     // foam texture where the foam factor is small

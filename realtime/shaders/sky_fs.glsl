@@ -1,5 +1,5 @@
 #version 330 core
-// Skybox fragment shader: the equirect sky along the view ray (the same env_equirect as the reflections).
+// Skybox fragment shader: the sky along the view ray (the same env_lookup as the reflections).
 // Sky pixels carry no water layers: everything but RGB is 0.
 #include "env.glsl"
 #include "outputs.glsl"
@@ -7,7 +7,7 @@
 in vec3 vDirection;
 
 void main() {
-    outColour = vec4(env_equirect(vDirection), 0.0);
+    outColour = vec4(env_lookup(vDirection), 0.0);
     outPosition = vec4(0.0);
     outNormal = vec4(0.0);
     outFactors = vec4(0.0);
