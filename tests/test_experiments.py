@@ -131,3 +131,23 @@ def test_foam_numbers(fresnel_foam_run):
     assert 0.0 <= nums["coverage_folding_weight"] <= 1.0
     js = json.loads((out / "metrics.json").read_text())
     assert js["experiments"]["foam"]["numbers"] == nums
+
+
+def test_paired_variance_includes_the_covariance():
+    from ocean_ref.experiments.base import paired_variance
+    from ocean_ref.twin.render import combine_passes
+
+    rng = np.random.default_rng(5)
+    K, shape = 8, (4, 5, 3)
+    common = [rng.normal(0.0, 1.0, shape) for _ in range(K)]  # noise both renders share (same seeds)
+    a = [1.0 + c + rng.normal(0.0, 0.1, shape) for c in common]
+    b = [0.5 + c + rng.normal(0.0, 0.1, shape) for c in common]
+    counts = [4] * K
+    v = paired_variance(a, b, counts)
+    d = np.stack([x - y for x, y in zip(a, b, strict=True)])
+    # by hand: between-pass variance of the differences / (K - 1) / N, N = sum of the counts
+    by_hand = 4 * ((d - d.mean(0)) ** 2).sum(0) / (K - 1) / (4 * K)
+    np.testing.assert_allclose(v, by_hand, rtol=1e-5)
+    independent = combine_passes(a, counts)[1] + combine_passes(b, counts)[1]
+    assert np.mean(v) < 0.05 * np.mean(independent)  # the shared noise cancels in the difference
+    assert np.all(paired_variance(a, a, counts) == 0.0)

@@ -7,8 +7,9 @@ of the total measured in the same run (the issue's target: the total under 2 min
 
 It also checks the issue's noise requirement: for every comparison against a noisy (path-traced)
 reference, the reference's noise (mean per-pixel standard deviation of the mean) against the error it
-reports (MAE), and the noise-corrected RMSE (``sqrt(MSE - mean variance)``), whose own uncertainty is
-far smaller than the per-pixel noise.
+reports (MAE), the noise-corrected RMSE (``sqrt(MSE - mean variance)``), and the same over the
+"resolved" pixels (reference sigma at most 3x its median: the path tracer's noise is heavy-tailed,
+sun glints carry most of it).
 
 Run: ``ocean-ref bench compare`` (or ``python -m ocean_ref.bench.compare [--quick] [--spp N]``).
 """
@@ -46,7 +47,8 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
           f"< {TARGET_S:.0f} s: {'met' if wall < TARGET_S else 'NOT met'})")
     print(f"renders: {tm['realtime_renders']} real-time, {tm['reference_renders']} reference")
 
-    print(f"\n{'comparison':<50} {'MAE':>8} {'noise':>8} {'median':>8} {'noise<MAE':>9} {'RMSE-noise':>10}")
+    print(f"\n{'comparison':<44} {'MAE':>7} {'noise':>7} {'median':>7} {'ok':>3} {'RMSE-n':>7} "
+          f"{'resolved: px':>12} {'MAE':>7} {'noise':>7} {'ok':>3}")
     noise_rows = []
     for name, e in res.metrics["experiments"].items():
         for c in e["comparisons"]:
@@ -54,18 +56,26 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
                 continue
             m = c["metrics"]
             ok = c["noise_sigma"] < m["mae"]
+            ok_r = m["noise_sigma_resolved"] is not None and m["noise_sigma_resolved"] < m["mae_resolved"]
             noise_rows.append({"experiment": name, "comparison": c["label"], "mae": m["mae"],
                                "noise_sigma": c["noise_sigma"], "noise_below_mae": ok,
                                "noise_sigma_median": m.get("noise_sigma_median"),
-                               "rmse_noise_corrected": m.get("rmse_noise_corrected")})
-            print(f"{(name + ': ' + c['label'])[:50]:<50} {m['mae']:8.4f} {c['noise_sigma']:8.4f} "
-                  f"{m.get('noise_sigma_median', float('nan')):8.4f} {'yes' if ok else 'NO':>9} "
-                  f"{m.get('rmse_noise_corrected', float('nan')):10.4f}")
+                               "rmse_noise_corrected": m.get("rmse_noise_corrected"),
+                               "resolved_fraction": m.get("resolved_fraction"),
+                               "mae_resolved": m.get("mae_resolved"),
+                               "noise_sigma_resolved": m.get("noise_sigma_resolved"),
+                               "resolved_noise_below_mae": ok_r})
+            print(f"{(name + ': ' + c['label'])[:44]:<44} {m['mae']:7.4f} {c['noise_sigma']:7.4f} "
+                  f"{m['noise_sigma_median']:7.4f} {'yes' if ok else 'NO':>3} "
+                  f"{m['rmse_noise_corrected']:7.4f} "
+                  f"{m['resolved_fraction']:12.1%} {m['mae_resolved']:7.4f} {m['noise_sigma_resolved']:7.4f} "
+                  f"{'yes' if ok_r else 'NO':>3}")
     smallest = min((r["mae"] for r in noise_rows), default=None)
     out = {"scene": SCENE.stem, "size": list(size), "spp": used_spp, "wall_s": wall, **tm,
            "shares": {s: tm[s] / tm["total"] for s in stages}, "target_s": TARGET_S,
            "target_met": wall < TARGET_S, "noise": noise_rows, "smallest_noisy_mae": smallest,
-           "all_noise_below_mae": all(r["noise_below_mae"] for r in noise_rows)}
+           "all_noise_below_mae": all(r["noise_below_mae"] for r in noise_rows),
+           "all_resolved_noise_below_mae": all(r["resolved_noise_below_mae"] for r in noise_rows)}
     return out
 
 

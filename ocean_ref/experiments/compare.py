@@ -36,10 +36,11 @@ HEADLINE_METRICS = ("mae", "rmse", "relative_mse", "psnr", "ciede2000_mean", "ci
 DISTANCE_EDGES_M = (0.0, 15.0, 30.0, 60.0, 120.0, 240.0, 1e7)
 INCIDENCE_EDGES_DEG = (0.0, 30.0, 60.0, 75.0, 85.0, 90.0)
 METRICS_JSON_VERSION = 1
+RESOLVED_K = 3.0  # a pixel is "resolved" when its reference sigma is at most 3x the median sigma
 # Samples per pixel of the physical reference when --spp is not given: chosen with
 # `ocean-ref bench compare` so the whole compare of the default scene at 640x360 stays under two
 # minutes on 2 cores (see the benchmark's noise table for what that buys).
-COMPARE_DEFAULT_SPP = 16
+COMPARE_DEFAULT_SPP = 32
 
 
 def default_spp(spp: int | None) -> int:
@@ -171,6 +172,13 @@ def _measure(c: Comparison, distance, incidence, full: bool = True, flip_exposur
         # the path tracer's noise is heavy-tailed (sun glints: a lobe choice between the sun and the
         # deep water): the median pixel says what most of the image carries
         c.metrics["noise_sigma_median"] = float(np.median(sig))
+        # the pixels the reference resolves: per-pixel sigma (largest channel) at most RESOLVED_K times
+        # the median; glint pixels beyond it carry most of the noise and are reported apart
+        s_px = np.sqrt(var.max(-1))
+        keep = c.mask & (s_px <= RESOLVED_K * float(np.median(s_px[c.mask])))
+        c.metrics["resolved_fraction"] = float(keep.sum() / c.mask.sum())
+        c.metrics["mae_resolved"] = pair.metric("mae", keep, empty="none")
+        c.metrics["noise_sigma_resolved"] = float(np.mean(np.sqrt(var[keep]))) if keep.any() else None
         # E[(t - r)^2] = e^2 + var per pixel and channel: the mean squared error less the mean variance
         # estimates the error of the term itself, free of the reference noise; the mean signed error
         # (bias) averages the noise out (its standard error is sqrt(sum var) / n)
@@ -297,10 +305,14 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
         else:
             verdict = (f"MAE {h.metrics['mae']:.3g}, CIEDE2000 {h.metrics['ciede2000_mean']:.3g}"
                        + ("" if not v else f"; {len(v)} metric(s) outside tolerance"))
-        noise_warn = h.noise_ok is False
-        if noise_warn:
-            res.notes.append(f"The reference noise (mean sigma {h.noise_sigma:.3g}) is not below the error "
-                             f"(MAE {h.metrics['mae']:.3g}): raise --spp.")
+        if h.noise_sigma is not None:
+            m = h.metrics
+            res.notes.append(
+                f"Reference noise: mean sigma {h.noise_sigma:.3g} (median {m['noise_sigma_median']:.3g}) "
+                f"against MAE {m['mae']:.3g}; over the {100 * m['resolved_fraction']:.1f} % of pixels the "
+                f"reference resolves (sigma <= {RESOLVED_K:g}x median) MAE {m['mae_resolved']:.3g}, noise "
+                f"{m['noise_sigma_resolved']:.3g}" + ("" if m["noise_sigma_resolved"] < m["mae_resolved"] else
+                                                      ": the error is below the noise, raise --spp"))
         exp_json[res.name] = {
             "isolates": res.isolates, "test": res.test_label, "reference": res.reference_label,
             "verdict": verdict, "within_tolerance": not v, "violations": [str(x) for x in v],
