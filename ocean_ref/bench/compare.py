@@ -46,6 +46,8 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
     print(f"{'total':<12} {tm['total']:8.2f} {1:7.1%}   (wall {wall:.1f} s incl. imports; target "
           f"< {TARGET_S:.0f} s: {'met' if wall < TARGET_S else 'NOT met'})")
     print(f"renders: {tm['realtime_renders']} real-time, {tm['reference_renders']} reference")
+    ctrl = res.metrics["experiments"]["control"]["comparisons"][0]["metrics"]["mae"]
+    print(f"control MAE {ctrl:.3g} (must be < 1e-3: {'yes' if ctrl < 1e-3 else 'NO'})")
 
     print(f"\n{'comparison':<44} {'MAE':>7} {'noise':>7} {'median':>7} {'ok':>3} {'RMSE-n':>7} "
           f"{'resolved: px':>12} {'MAE':>7} {'noise':>7} {'ok':>3}")
@@ -71,7 +73,8 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
                   f"{m['resolved_fraction']:12.1%} {m['mae_resolved']:7.4f} {m['noise_sigma_resolved']:7.4f} "
                   f"{'yes' if ok_r else 'NO':>3}")
     smallest = min((r["mae"] for r in noise_rows), default=None)
-    out = {"scene": SCENE.stem, "size": list(size), "spp": used_spp, "wall_s": wall, **tm,
+    out = {"control_mae": ctrl, "scene": SCENE.stem, "size": list(size), "spp": used_spp, "wall_s": wall,
+           **tm,
            "shares": {s: tm[s] / tm["total"] for s in stages}, "target_s": TARGET_S,
            "target_met": wall < TARGET_S, "noise": noise_rows, "smallest_noisy_mae": smallest,
            "all_noise_below_mae": all(r["noise_below_mae"] for r in noise_rows),

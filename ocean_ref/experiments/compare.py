@@ -40,7 +40,7 @@ RESOLVED_K = 3.0  # a pixel is "resolved" when its reference sigma is at most 3x
 # Samples per pixel of the physical reference when --spp is not given: chosen with
 # `ocean-ref bench compare` so the whole compare of the default scene at 640x360 stays under two
 # minutes on 2 cores (see the benchmark's noise table for what that buys).
-COMPARE_DEFAULT_SPP = 32
+COMPARE_DEFAULT_SPP = 64
 
 
 def default_spp(spp: int | None) -> int:
