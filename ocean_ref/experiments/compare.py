@@ -36,6 +36,7 @@ HEADLINE_METRICS = ("mae", "rmse", "relative_mse", "psnr", "ciede2000_mean", "ci
 DISTANCE_EDGES_M = (0.0, 15.0, 30.0, 60.0, 120.0, 240.0, 1e7)
 INCIDENCE_EDGES_DEG = (0.0, 30.0, 60.0, 75.0, 85.0, 90.0)
 METRICS_JSON_VERSION = 1
+_clock = time.perf_counter  # run_compare's ``time`` parameter shadows the module
 RESOLVED_K = 3.0  # a pixel is "resolved" when its reference sigma is at most 3x the median sigma
 # Samples per pixel of the physical reference when --spp is not given: chosen with
 # `ocean-ref bench compare` so the whole compare of the default scene at 640x360 stays under two
@@ -213,9 +214,8 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     overrides : list of str
         ``section.key=value`` scene overrides (``--set``).
     json : bool
-        Print ``metrics.json`` on stdout instead of the summary table (the CLI's ``--json``); printing
-        happens only when the caller asks for it through :meth:`CompareResult.table` /
-        :meth:`CompareResult.to_json`, this flag is recorded for it.
+        The CLI's ``--json``. ``run_compare`` itself prints nothing on stdout (only progress on
+        stderr); the caller prints :meth:`CompareResult.to_json` or :meth:`CompareResult.table`.
     progress : bool
         Progress lines on stderr.
     variant : str
@@ -240,7 +240,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     """
     from ..tolerances import load_tolerances
 
-    clock = time_module()
+    clock = _clock
     if isinstance(scene, str | Path):
         sc = load_scene(scene, overrides or [])
     elif isinstance(scene, Scene):
@@ -374,10 +374,6 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     renders.say(f"done in {timings.to_dict()['total']:.1f} s -> {out}")
     return CompareResult(scene=scene_key, out_dir=out, metrics=metrics, violations=violations, files=files,
                          timings=timings, trustworthy=trustworthy)
-
-
-def time_module():
-    return time.perf_counter
 
 
 def _exr(path: Path, rgb, layers: dict, meta: dict) -> Path:
