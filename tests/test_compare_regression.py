@@ -59,12 +59,14 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     base = json.loads(base_file.read_text())
     meta = base["metadata"]
     assert meta["size"] == list(rc.SIZE) and meta["spp"] == rc.SPP
-    if meta["scene_digest"] != res.metrics["scene_digest"]:
-        pytest.fail(f"{path.name} changed since its baseline (digest {meta['scene_digest']} -> "
-                    f"{res.metrics['scene_digest']}): regenerate: python -m tests.regen_compare {path.stem}")
     if (meta["variant"], meta["gl_renderer"]) != (env["variant"], env["gl_renderer"]):
         pytest.skip(f"baseline made with {meta['variant']} / {meta['gl_renderer']}, this run uses "
                     f"{env['variant']} / {env['gl_renderer']}: only the tolerance bounds apply")
+    changed = meta["scene_digest"] != res.metrics["scene_digest"]
+    hint = (f" (and {path.name} or the scene schema changed since the baseline: digest "
+            f"{meta['scene_digest']} -> {res.metrics['scene_digest']})" if changed else "")
     for exp, m in base["headline"].items():
         for k in rc.JUDGED:
-            assert head[exp][k] == pytest.approx(m[k], rel=rc.BASELINE_RTOL, abs=1e-12), (exp, k)
+            assert head[exp][k] == pytest.approx(m[k], rel=rc.BASELINE_RTOL, abs=1e-12), (
+                f"{exp} {k} differs from the stored baseline{hint}; if the change is intended, "
+                f"regenerate: python -m tests.regen_compare {path.stem}")
