@@ -68,7 +68,9 @@ def run(r: Renders) -> ExperimentResult:
         f"Best p for this view's angles {fit_view.p_best:.3f} (RMS residual of F {fit_view.rms_best:.4f}); "
         f"scene p = {p_scene:g} has RMS {fit_view.rms_scene:.4f}, Schlick {fit_view.rms_schlick:.4f}.",
         f"Weighting each pixel by |L_reflected - C|^2 (the radiance the term scales) gives the image-optimal "
-        f"p = {fit_img.p_best:.3f}; the third comparison renders it.",
+        f"p = {fit_img.p_best:.3f}; the third comparison renders it. Squared radiance is dominated by "
+        "the few pixels that reflect the sun, so this p fits their angles: it lowers the MAE/RMSE, not "
+        "necessarily the perceptual (CIEDE2000) error of the rest of the view.",
         f"Over the hemisphere (uniform in solid angle) the best p is {fit_solid.p_best:.3f} (RMS "
         f"{fit_solid.rms_best:.4f}); cosine-weighted {fit_cos.p_best:.3f} (RMS {fit_cos.rms_best:.4f}). "
         "No power term reaches F0 = 0.02 at normal incidence, so part of the residual is irreducible.",
