@@ -43,7 +43,8 @@ def run(r: Renders) -> ExperimentResult:
         "coverage_heuristic_mask": wc.coverage(m_h, water),
         "coverage_folding_mask": wc.coverage(m_f, water),
         "coverage_folded_j_le_0": wc.coverage(w_f >= 1.0 - 1e-6, water),
-        "iou_masks": wc.iou(m_h, m_f, water),
+        # undefined (None) when neither mask covers a pixel: 1.0 would read as perfect agreement
+        "iou_masks": wc.iou(m_h, m_f, water) if (m_h | m_f).any() else None,
         "iou_at_monahan_coverage": wc.iou(cm_h, cm_f, water),
         "threshold_heuristic_at_monahan": thr_h,
         "threshold_folding_at_monahan": thr_f,
@@ -57,8 +58,9 @@ def run(r: Renders) -> ExperimentResult:
         f"Monahan & O'Muircheartaigh (1980) at U10 = {u10:g} m/s: W = 3.84e-6 U10^3.41 = {100 * W:.3f} % "
         "of the surface; coverages here are fractions of the water pixels of this view, not of area.",
         f"Foam weight >= {HARD:g}: heuristic {100 * numbers['coverage_heuristic_mask']:.2f} %, folding "
-        f"{100 * numbers['coverage_folding_mask']:.2f} %; overlap IoU {numbers['iou_masks']:.3f} "
-        f"(coverage-matched {numbers['iou_at_monahan_coverage']:.3f}).",
+        f"{100 * numbers['coverage_folding_mask']:.2f} %; overlap IoU "
+        + ("undefined (both empty)" if numbers["iou_masks"] is None else f"{numbers['iou_masks']:.3f}")
+        + f" (coverage-matched {numbers['iou_at_monahan_coverage']:.3f}).",
     ]
     if numbers["coverage_folding_mask"] < 0.1 * W:
         notes.append("The folding mask covers far less than the Monahan fraction: the waves of this scene "
