@@ -67,6 +67,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "near": _k("float", 0.1, "near plane (m)", 0.0, 1e3, lo_open=True),
         "far": _k("float", 5000.0, "far plane (m); large, for the sky", 1.0, 1e7),
         "resolution": _k("vec2i", (640, 360), "image width and height (pixels)", 8, 8192),
+        "exposure": _k("float", -1.0, "exposure of previews and the viewer (stops); images stay linear",
+                       -20.0, 20.0),
         "max_height": _k("float", 100.0, "camera height cap (m), keeps the camera below the skybox top",
                          0.0, 1e5, lo_open=True),
     },
@@ -94,8 +96,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "water": {
         "ior": _k("float", 1.333, "index of refraction of water against air", 1.0, 3.0, lo_open=True),
-        "deep_colour": _k("vec3", (0.32, 0.39, 0.56),
-                          "constant colour of the deep water (the thesis' refractedColor)", 0.0, 1e3),
+        # The thesis' refractedColor (0.32, 0.39, 0.56) and fog colour 0.8 were 8-bit display values
+        # (no linear workflow in 2005); this pipeline is linear Rec.709, so the defaults are those
+        # values decoded with the sRGB EOTF (IEC 61966-2-1).
+        "deep_colour": _k("vec3", (0.0835, 0.1260, 0.2738),
+                          "constant colour of the deep water, linear (the thesis' refractedColor "
+                          "(0.32, 0.39, 0.56) in display sRGB)", 0.0, 1e3),
         "absorption": _k("vec3", (0.45, 0.0638, 0.0145),
                          "absorption coefficient of the water body (1/m, R,G,B), physical mode", 0.0, 1e3),
         "scattering": _k("vec3", (0.0027, 0.0045, 0.0078),
@@ -112,7 +118,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "foam_tile": _k("float", 8.0, "world size of one foam texture tile (m)", 0.01, 1e4),
         "fog": _k("str", "exp2", "fog model", choices=("exp2", "off")),
         "fog_density": _k("float", 0.0006, "fog density per metre (exp2 fog)", 0.0, 10.0),
-        "fog_colour": _k("vec3", (0.8, 0.8, 0.8), "fog colour (linear)", 0.0, 1e3),
+        "fog_colour": _k("vec3", (0.6038, 0.6038, 0.6038),
+                         "fog colour, linear (the thesis' 0.8 grey in display sRGB)", 0.0, 1e3),
         "specular": _k("str", "phong", "sun highlight model", choices=("phong", "off")),
         "ks": _k("float", 1.0, "specular coefficient Ks", 0.0, 1e6),
         "light_colour": _k("vec3", (1.0, 1.0, 1.0), "light colour of the highlight", 0.0, 1e6),
@@ -142,7 +149,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "noise_scale": _k("float", 0.05, "spatial frequency of the first noise octave (1/m)", 1e-6, 1e3),
         "noise_speed": _k("float", 0.3, "speed of the noise along its time axis (1/s)", 0.0, 1e3),
         "normal_map_size": _k("int", 256, "GerstnerPerlin normal map size (texels)", 8, 4096),
-        "normal_map_feature": _k("float", 1.0, "noise feature size of the normal map (texels): 1 = the "
+        "normal_map_feature": _k("float", 8.0, "noise feature size of the normal map (texels): 1 = the "
                                  "thesis' per-texel noise with a new layer every millisecond; > 1 = "
                                  "smooth bumps evolving at noise_speed", 1.0, 256.0),
         "normal_map_tile": _k("float", 16.0, "world size of one normal-map tile (m)", 0.01, 1e4),

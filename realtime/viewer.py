@@ -285,7 +285,7 @@ class Viewer:
         self.glfw = glfw
         self.passes = self.renderer = None
         try:
-            self.control = ViewerControl(scene, _registry(), out=self.out)
+            self.control = ViewerControl(scene, _registry(), out=self.out, exposure=scene.camera.exposure)
             self.ctx = wrap_context()
             self.passes = DisplayPasses(self.ctx)
             self.renderer = Renderer(self.ctx)

@@ -14,6 +14,7 @@ from ocean_ref.errors import UsageError
 from ocean_ref.experiments import parse_experiments, parse_size, run_compare
 from realtime.errors import ImageIOError
 from realtime.exr import read_exr
+from realtime.scene import SCHEMA
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENE = ROOT / "scenes" / "gerstner_perlin.toml"
@@ -90,7 +91,7 @@ def test_compare_is_deterministic(fresnel_foam_run, tmp_path):
 def test_fresnel_error_is_the_term_alone(fresnel_foam_run):
     """Per pixel, test - reference = (F_power - F_exact)(L_r - C) with L_r - C = (L_ref - C) / F_exact."""
     res, out = fresnel_foam_run
-    sc_C = np.array([0.32, 0.39, 0.56])
+    sc_C = np.array(SCHEMA["water"]["deep_colour"].default)  # the default scene keeps it
     e = read_exr(out / "experiment_fresnel.exr").layers
     F_p, F_e = e["F_power"], e["F_exact"]
     water = e["incidence_deg"] > 0

@@ -32,16 +32,21 @@ def test_shipped_strategies_cover_the_thesis():
     assert load_scene(ROOT / "scenes/calm.toml").waves.strategy == "perlin"
     storm = load_scene(ROOT / "scenes/storm.toml")
     default = load_scene(ROOT / "scenes/gerstner_perlin.toml")
-    # the storm really is higher and shorter than the default sea
+    # the storm really is higher, steeper and windier than the default sea
     assert storm.waves.amplitude > 2 * default.waves.amplitude
-    assert storm.waves.wavelength < default.waves.wavelength
+    assert storm.waves.wind_speed > 2 * default.waves.wind_speed
+    steep = lambda w: w.wave_count * 2 * math.pi / w.wavelength * w.amplitude  # sum of k*a
+    assert steep(default.waves) < steep(storm.waves) <= storm.waves.steepness
 
 
 def test_defaults_reproduce_the_thesis_constants():
     sc = load_scene(ROOT / "scenes/calm.toml")
-    assert sc.water.deep_colour == (0.32, 0.39, 0.56)  # refractedColor of the thesis shader
+    # refractedColor (0.32, 0.39, 0.56) and the 0.8 fog grey of the thesis shader were display sRGB
+    # values; the linear defaults decode to them again (IEC 61966-2-1 OETF) to 8-bit precision
+    oetf = lambda c: 12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055
+    assert [round(oetf(c), 3) for c in sc.water.deep_colour] == [0.32, 0.39, 0.56]
+    assert [round(oetf(c), 3) for c in sc.shading.fog_colour] == [0.8, 0.8, 0.8]
     assert sc.shading.fog_density == 0.0006
-    assert sc.shading.fog_colour == (0.8, 0.8, 0.8)
     assert sc.waves.persistence == 0.75
     assert sc.water.ior == 1.333
 

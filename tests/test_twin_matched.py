@@ -11,12 +11,12 @@ from ocean_ref.twin import Twin, render_reference
 from ocean_ref.twin.flat import flat_sea_frame, swell_frame
 from ocean_ref.twin.shading import fresnel_exact, fresnel_factor, sample_bilinear_repeat, uses_bump_map
 from realtime.envmap import smooth_env
-from realtime.scene import scene_from_dict
+from realtime.scene import SCHEMA, scene_from_dict
 
 pytestmark = pytest.mark.mitsuba
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = sorted(p.stem for p in (ROOT / "scenes").glob("*.toml"))
-DEEP = np.array([0.32, 0.39, 0.56])
+DEEP = np.array(SCHEMA["water"]["deep_colour"].default)  # the scenes here keep the default
 
 
 def textbook_fresnel(theta_i: np.ndarray, n: float) -> np.ndarray:

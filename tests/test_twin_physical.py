@@ -13,11 +13,11 @@ from ocean_ref.twin.physical import phong_to_beckmann_alpha, sun_in_sky
 from ocean_ref.twin.stats import sidak_alpha, welch_t_test
 from realtime.envmap import EnvMap, constant_env
 from realtime.frame import freeze
-from realtime.scene import scene_from_dict
+from realtime.scene import SCHEMA, scene_from_dict
 
 pytestmark = pytest.mark.mitsuba
 L_SKY = np.array([0.9, 1.0, 1.2])
-DEEP = np.array([0.32, 0.39, 0.56])
+DEEP = np.array(SCHEMA["water"]["deep_colour"].default)  # the scenes here keep the default
 K = 8  # sub-pixel grid of the expected pixel integral (box filter)
 
 

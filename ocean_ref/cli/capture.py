@@ -127,6 +127,6 @@ def capture_cmd(
     layers = res.exr_layers()
     write_exr(out, {n: layers[n] for n in EXR_LAYERS}, meta)
     png = out.with_suffix(".png")
-    write_png(png, tonemap_srgb(res.rgb))
+    write_png(png, tonemap_srgb(res.rgb, sc.camera.exposure))
     print(str(out))
     print(str(png))

@@ -81,6 +81,6 @@ def render_cmd(
     meta = reference_metadata(sc, ref, command=" ".join(["ocean-ref"] + sys.argv[1:]))
     write_exr(out, ref.layers, meta)
     png = out.with_suffix(".png")
-    write_png(png, tonemap_srgb(ref.rgb))
+    write_png(png, tonemap_srgb(ref.rgb, sc.camera.exposure))
     print(str(out))
     print(str(png))
