@@ -460,7 +460,8 @@ def test_ocean_follows_a_replaced_scene():
 
 
 def test_strategy_notes_reach_the_frame():
-    sc = load_scene(ROOT / "scenes" / "gerstner.toml", ["mesh.resolution=8"])
+    # amplitude 1 m at 20 m wavelength, 8 waves: sum of k*a = 2.5 > steepness, the cap engages
+    sc = load_scene(ROOT / "scenes" / "gerstner.toml", ["mesh.resolution=8", "waves.amplitude=1.0"])
     oc = Ocean(sc, "gerstner")
     f = oc.step(0.0)
     assert oc.strategy.notes and set(oc.strategy.notes) <= set(f.notes)

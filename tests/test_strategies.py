@@ -352,7 +352,7 @@ def test_normal_map_tiles_and_is_unit_length():
     from realtime.waves.normal_map import height_map, normals_from_heights, time_ms
 
     S = 64
-    w = waves(normal_map_size=S)
+    w = waves(normal_map_size=S, normal_map_feature=1.0)  # the thesis' map
     s = started("gerstner_perlin", w)
     m = s.normal_map(3.2)
     assert m.shape == (S, S, 3) and m.dtype == np.float32
@@ -391,7 +391,7 @@ def test_normal_map_tiles_and_is_unit_length():
 
 
 def test_normal_map_time_is_integer_milliseconds():
-    s = started("gerstner_perlin", waves(normal_map_size=32))
+    s = started("gerstner_perlin", waves(normal_map_size=32, normal_map_feature=1.0))  # the thesis' map
     np.testing.assert_array_equal(s.normal_map(1.0001), s.normal_map(1.0004))
     assert np.abs(s.normal_map(1.0001) - s.normal_map(1.0021)).max() > 0.1
     for name in ("flat", "perlin", "sines", "gerstner"):
