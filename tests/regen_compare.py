@@ -14,7 +14,12 @@ states its reason) and (2) the metrics equal the stored baseline where the run i
 Mitsuba variant and GL renderer), to :data:`BASELINE_RTOL`.
 
 After a regeneration the script prints each experiment's values and the bound they would need, so a
-changed price is seen and argued for, not silently absorbed.
+changed price is seen and argued for, not silently absorbed. Only when the price changed on purpose
+(a new default, a new scene), ``--write-tolerances`` rewrites the per-scene ``[compare.<scene>.<exp>]``
+bounds of ``tolerances.toml`` from the new baselines by the file's stated rule (2x the measured value,
+never below ``[compare.default]``), each with its reason; say why in the commit::
+
+    .venv/bin/python -m tests.regen_compare --write-tolerances
 """
 
 from __future__ import annotations
@@ -91,5 +96,40 @@ def regenerate(names: list[str]) -> None:
             print(f"  OUTSIDE TOLERANCE: {v}")
 
 
+TOLERANCE_FILE = ROOT / "tolerances.toml"
+MARK = "# --- per-scene bounds written by `python -m tests.regen_compare --write-tolerances` ---"
+
+
+def write_tolerances() -> None:
+    """Rewrite the per-scene compare bounds from the stored baselines (2x measured, floor = default)."""
+    import tomllib
+
+    text = TOLERANCE_FILE.read_text()
+    default = tomllib.loads(text)["compare"]["default"]
+    head = text.split(MARK)[0].rstrip() + "\n\n" + MARK + "\n"
+    out = []
+    for f in sorted(BASELINE_DIR.glob("*.json")):
+        data = json.loads(f.read_text())
+        for exp, m in sorted(data["headline"].items()):
+            if exp == "control":
+                continue  # the control is judged by the default bounds themselves
+            meta = data["metadata"]
+            w, h = meta["size"]
+            out.append(f"[compare.{meta['scene']}.{exp}]")
+            out.append(f'reason = "price of the {exp} shortcut on this view: measured MAE {m["mae"]:.3g}, '
+                       f'CIEDE2000 {m["ciede2000_mean"]:.3g} ({w}x{h}, {meta["spp"]} spp); bound 2x"')
+            for k in JUDGED:
+                out.append(f"{k} = {max(2 * m[k], default[k]):.3g}")
+    TOLERANCE_FILE.write_text(head + "\n".join(out) + "\n")
+    print(f"wrote {len(out) // (2 + len(JUDGED))} per-scene bounds into {TOLERANCE_FILE}")
+
+
 if __name__ == "__main__":
-    regenerate(sys.argv[1:])
+    args = sys.argv[1:]
+    if "--write-tolerances" in args:
+        args.remove("--write-tolerances")
+        if args:
+            regenerate(args)
+        write_tolerances()
+    else:
+        regenerate(args)
