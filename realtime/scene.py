@@ -458,7 +458,7 @@ def describe_schema() -> str:
     """The scene format as Markdown (used by the README and ``ocean-ref scene-format``)."""
     lines = []
     for s, keys in SCHEMA.items():
-        lines.append(f"\n[{s}]\n")
+        lines.append(f"\n### `[{s}]`\n")
         lines.append("| key | default | allowed | meaning |\n|---|---|---|---|")
         for k, v in keys.items():
             lines.append(f"| `{k}` | `{_toml_value(v.default)}` | {v.allowed()} | {v.doc} |")

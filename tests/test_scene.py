@@ -188,3 +188,8 @@ def test_schema_description_lists_every_key():
         assert f"[{section}]" in text
         for k in keys:
             assert f"| `{k}` |" in text
+
+
+def test_scene_format_doc_is_current(repo_root):
+    doc = (repo_root / "docs" / "scene-format.md").read_text()
+    assert describe_schema() in doc, "docs/scene-format.md is stale: regenerate it from describe_schema()"
