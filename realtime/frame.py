@@ -3,6 +3,15 @@
 Everything either renderer needs for one moment of the ocean, and nothing GL- or Mitsuba-specific
 (architecture.md). Arrays are float32 (indices uint32) and read-only. Built by
 :func:`realtime.ocean.Ocean.frame`; :meth:`Frame.save` writes it as ``.npz`` for inspection.
+
+Deferred geometry: for a strategy whose vertex shader displaces the mesh (GerstnerPerlin) the GL
+renderer reads only ``rest_positions``, the waves and the normal map, so the numpy twin of the shader
+(``GEOMETRY_FIELDS``: positions, normals, tangents, binormals, foam_heuristic, jacobian) may be handed
+in as one :class:`Deferred`: it is computed on the first read of any of these fields, once, from inputs
+frozen when the Frame was made (the same function and inputs as the eager path, so the arrays are
+identical), and then stays. Readers see plain read-only arrays either way; a real-time frame that
+nobody inspects never pays for the twin. An error of the twin (non-finite values) is raised by the
+first read.
 """
 
 from __future__ import annotations
@@ -18,6 +27,56 @@ import numpy as np
 from .camera import CameraState
 from .envmap import EnvMap
 from .waves.base import WaveSet
+
+GEOMETRY_FIELDS = ("positions", "normals", "tangents", "binormals", "foam_heuristic", "jacobian")
+
+
+class Deferred:
+    """The Frame's ``GEOMETRY_FIELDS``, computed on first use by ``compute() -> {field: array}``.
+
+    ``compute`` must depend only on values frozen when the Frame was made (not on mutable strategy
+    state), so that when it runs does not change what it returns. Thread-safe: computed at most once.
+    """
+
+    def __init__(self, compute):
+        import threading
+
+        self._compute = compute
+        self._lock = threading.Lock()
+        self._arrays: dict[str, np.ndarray] | None = None
+
+    def get(self, name: str) -> np.ndarray:
+        with self._lock:
+            if self._arrays is None:
+                arrays = self._compute()
+                missing = set(GEOMETRY_FIELDS) - set(arrays)
+                if missing:
+                    raise ValueError(f"Deferred geometry lacks {', '.join(sorted(missing))}")
+                self._arrays, self._compute = arrays, None
+        return self._arrays[name]
+
+
+class _GeometryField:
+    """Data descriptor of one ``GEOMETRY_FIELDS`` entry: holds an array or a shared :class:`Deferred`,
+    resolved (and then stored) on the first read. No class-level default, so the dataclass field stays
+    required."""
+
+    def __set_name__(self, owner, name):
+        self.name, self.slot = name, "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError(self.name)  # dataclasses: no default value
+        v = obj.__dict__[self.slot]
+        if isinstance(v, Deferred):
+            v = v.get(self.name)
+            obj.__dict__[self.slot] = v
+        return v
+
+    def __set__(self, obj, value):
+        # the frozen dataclass' __init__ assigns through object.__setattr__, which lands here; its own
+        # __setattr__ still forbids assignment after construction
+        obj.__dict__[self.slot] = value
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,6 +109,14 @@ class Frame:
     max_amp: float
     offset: float
     notes: tuple[str, ...] = ()
+
+    # the geometry may arrive as one Deferred (see the module docs); reads always give arrays
+    positions = _GeometryField()  # the annotation above declares the field
+    normals = _GeometryField()
+    tangents = _GeometryField()
+    binormals = _GeometryField()
+    foam_heuristic = _GeometryField()
+    jacobian = _GeometryField()
 
     @property
     def uvs(self) -> np.ndarray:

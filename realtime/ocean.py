@@ -22,7 +22,7 @@ from .camera import CameraState
 from .envmap import EnvMap, load_env
 from .errors import OceanError
 from .foam import foam_texture
-from .frame import Frame, freeze
+from .frame import GEOMETRY_FIELDS, Deferred, Frame, freeze
 from .mesh import MeshData, grid_indices
 from .waves.base import WaveSet, WaveStrategy
 
@@ -178,23 +178,22 @@ class Ocean:
                          notes=tuple(notes), **common)
         m = self.mesh
         x0, z0 = m.x.ravel(), m.z.ravel()
-        rest = np.stack([x0, np.zeros_like(x0), z0], axis=-1)
-        surf = s.surface(x0, z0, self.time)
-        _check_surface(surf, s.name, self.time, len(x0))
-        N = np.asarray(surf.normals, np.float64)
-        length = np.sqrt(np.einsum("ij,ij->i", N, N))
-        if not np.all(length > 0.0):
-            raise OceanError(f"strategy '{s.name}' produced {int((~(length > 0)).sum())} zero-length normals "
-                             f"at t={self.time:g} s")
-        N = N / length[:, None]
+        rest = freeze(np.stack([x0, np.zeros_like(x0), z0], axis=-1))
+        name, t = s.name, self.time
+        if s.gpu_displacement and hasattr(s, "surface_of"):
+            # the vertex shader displaces the mesh: the numpy twin is deferred until someone reads it,
+            # from the Frame's frozen waves and rest grid (the twin rounds x0, z0 to float32 first, so
+            # the float32 rest positions are the same input); see realtime.frame.Deferred
+            waves, twin = common["waves"], s.surface_of
+            geometry = Deferred(lambda: _geometry(twin(waves, rest[:, 0], rest[:, 2], t), name, t, len(rest)))
+        else:
+            geometry = _geometry(s.surface(x0, z0, t), name, t, len(x0))
         tile = float(sc.shading.foam_tile)
         x_min, _, z_min, _ = m.bounds
-        return Frame(visible=True, grid_shape=m.shape, rest_positions=freeze(rest),
-                     positions=freeze(surf.positions), normals=freeze(N),
-                     tangents=freeze(surf.tangents), binormals=freeze(surf.binormals),
+        return Frame(visible=True, grid_shape=m.shape, rest_positions=rest,
+                     **{k: geometry for k in GEOMETRY_FIELDS} if isinstance(geometry, Deferred) else geometry,
                      grid_uvs=self._grid_uvs(tile), indices=_indices(m.resolution),
-                     foam_heuristic=freeze(N @ UP),  # foamFactor = dot((0, 1, 0), N) per vertex
-                     jacobian=freeze(surf.jacobian), tex_coord_multi=m.tex_coord_multi,
+                     tex_coord_multi=m.tex_coord_multi,
                      uv_offset=(x_min / tile, z_min / tile), notes=tuple(notes), **common)
 
     def _grid_uvs(self, tile: float) -> np.ndarray:
@@ -212,6 +211,21 @@ def _frozen_waves(w: WaveSet | None) -> WaveSet | None:
         return None
     return WaveSet(**{f.name: freeze(getattr(w, f.name), np.asarray(getattr(w, f.name)).dtype)
                       for f in dataclasses.fields(w)})
+
+
+def _geometry(surf, name: str, t: float, n: int) -> dict[str, np.ndarray]:
+    """The Frame's ``GEOMETRY_FIELDS`` from a strategy's Surface: checked, unit normals, frozen."""
+    _check_surface(surf, name, t, n)
+    N = np.asarray(surf.normals, np.float64)
+    length = np.sqrt(np.einsum("ij,ij->i", N, N))
+    if not np.all(length > 0.0):
+        raise OceanError(f"strategy '{name}' produced {int((~(length > 0)).sum())} zero-length normals "
+                         f"at t={t:g} s")
+    N = N / length[:, None]
+    return dict(positions=freeze(surf.positions), normals=freeze(N), tangents=freeze(surf.tangents),
+                binormals=freeze(surf.binormals),
+                foam_heuristic=freeze(N @ UP),  # foamFactor = dot((0, 1, 0), N) per vertex
+                jacobian=freeze(surf.jacobian))
 
 
 def _check_surface(surf, name: str, t: float, n: int) -> None:

@@ -50,9 +50,14 @@ class GerstnerPerlin(WaveStrategy):
         self.life.advance(t, dt)
 
     def surface(self, x0, z0, t: float) -> Surface:
+        return self.surface_of(self.wave_set(), x0, z0, t)
+
+    @staticmethod
+    def surface_of(w: WaveSet, x0, z0, t: float) -> Surface:
+        """The numpy twin for the wave set ``w`` (not the strategy's current one): what a Frame defers
+        (:class:`realtime.frame.Deferred`) with the waves it froze."""
         f32 = np.float32
         x0, z0 = as_points(x0, z0, f32)
-        w = self.wave_set()
         kapf, ds = w.kapf(), w.dirspeed()  # exactly the uniforms the shader gets
         wave_phase = np.mod(np.asarray(w.phase, np.float64) - np.asarray(w.omega, np.float64) * t,
                             2.0 * np.pi).astype(f32)
