@@ -156,3 +156,92 @@ def test_paired_variance_includes_the_covariance():
     independent = combine_passes(a, counts)[1] + combine_passes(b, counts)[1]
     assert np.mean(v) < 0.05 * np.mean(independent)  # the shared noise cancels in the difference
     assert np.all(paired_variance(a, a, counts) == 0.0)
+
+
+def test_noise_summary_is_the_compare_measure():
+    """The fog experiment's stopping rule reads the same MAE and noise that the compare reports."""
+    from ocean_ref.experiments.base import Comparison, noise_below_error, noise_summary
+    from ocean_ref.experiments.compare import _measure
+
+    rng = np.random.default_rng(3)
+    shape = (12, 16, 3)
+    ref = rng.uniform(0.1, 1.0, shape)
+    var = rng.uniform(1e-4, 4e-4, shape)
+    var[2, 3] = 5.0  # a glint pixel: far beyond 3x the median sigma, left out of the resolved set
+    test = ref + rng.normal(0.0, 0.05, shape)
+    mask = np.ones(shape[:2], bool)
+    mask[0] = False
+    c = Comparison("synthetic", test, ref, var, mask)
+    _measure(c, None, None, full=False)
+    s = noise_summary(test, ref, var, mask)
+    assert s["mae"] == pytest.approx(c.metrics["mae"], rel=1e-12)
+    assert s["noise_sigma"] == pytest.approx(c.noise_sigma, rel=1e-6)
+    assert s["mae_resolved"] == pytest.approx(c.metrics["mae_resolved"], rel=1e-12)
+    assert s["noise_sigma_resolved"] == pytest.approx(c.metrics["noise_sigma_resolved"], rel=1e-6)
+    # sigma ~ 0.014 against |d| ~ 0.04: resolved over the ordinary pixels, the glint pixel (sigma 2.2
+    # over one pixel of 176) lifts the mean noise to ~0.026, still below the MAE
+    assert noise_below_error(s) is True
+    assert noise_below_error(noise_summary(ref + 1e-4, ref, var, mask)) is False
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_more_passes_continues_the_seed_sequence():
+    """4 spp + 4 more spp (passes with seeds seed+4...) is the 8 spp render, bit for bit."""
+    from ocean_ref.experiments.base import BASE, Renders
+    from realtime.scene import load_scene
+
+    sc = load_scene(DEFAULT_SCENE)
+    small = (40, 24)
+    r4 = Renders(sc, small, float(sc.time.t), 4, progress=False)
+    r8 = Renders(sc, small, float(sc.time.t), 8, progress=False)
+    a = r4.reference("physical", **BASE)
+    ext = r4.more_passes(a, 4, **BASE)
+    full = r8.reference("physical", **BASE)
+    assert ext.counts == full.counts == [1] * 8
+    np.testing.assert_array_equal(ext.rgb, full.rgb)
+    np.testing.assert_array_equal(ext.variance, full.variance)
+    assert r4.reference("physical", **BASE) is a  # the cached render keeps the compare's spp
+    assert len(a.counts) == 4
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_fog_pair_is_correlated_and_unbiased():
+    """The un-fogged side (volpath, vanishing fog) shares the fogged render's random numbers: the
+    paired noise of the difference is far below that of independent renders, and it renders the same
+    image as the base ``path`` render in expectation (z-test of the mean over the water)."""
+    from ocean_ref.experiments import fog
+    from ocean_ref.experiments.base import (
+        BASE,
+        Renders,
+        noise_below_error,
+        noise_summary,
+        paired_variance,
+        with_base,
+    )
+    from ocean_ref.twin.render import combine_passes
+    from realtime.scene import load_scene
+
+    sc = load_scene(DEFAULT_SCENE)
+    r = Renders(sc, SIZE, float(sc.time.t), 16, progress=False)
+    res = fog.run(r)
+    h = res.headline
+    clear = r.reference("physical", **with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY))
+    fogged = r.reference("physical", **with_base(shading__fog="exp2"))
+    w = h.mask
+    paired = paired_variance(clear.means, fogged.means, clear.counts)
+    indep = combine_passes(clear.means, clear.counts)[1] + combine_passes(fogged.means, fogged.counts)[1]
+    assert np.mean(np.sqrt(paired[w])) < 0.4 * np.mean(np.sqrt(indep[w]))
+    # the stopping rule: the compare's spp when both comparisons resolve their error, else more passes,
+    # never beyond MAX_SPP_FACTOR times the spp
+    rounds = res.numbers["spp_rounds"]
+    assert rounds == list(range(16, res.numbers["spp"] + 1, 16)) and rounds[-1] <= fog.MAX_SPP_FACTOR * 16
+    ok = all(noise_below_error(noise_summary(c.test, c.reference, c.variance, c.mask))
+             for c in res.comparisons)
+    assert ok or rounds[-1] == fog.MAX_SPP_FACTOR * 16
+    # the vanishing fog changes nothing but the random numbers: same mean as the path integrator
+    base = r.reference("physical", **BASE)
+    d = (np.asarray(clear.rgb, np.float64) - np.asarray(base.rgb, np.float64))[w]
+    se = np.sqrt(np.sum((np.asarray(clear.variance, np.float64) + base.variance)[w])) / d.size
+    assert abs(d.mean()) < 4.0 * se

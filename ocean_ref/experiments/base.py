@@ -17,6 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# A pixel is "resolved" when its reference sigma (largest channel) is at most RESOLVED_K times the
+# median sigma of the compared pixels; the glint pixels beyond carry most of the (heavy-tailed) noise.
+RESOLVED_K = 3.0
+
 # Every switch of the shading contract in its exact (or absent) state: the common starting point.
 BASE = {"shading__fresnel": "exact", "shading__foam": "off", "shading__fog": "off",
         "shading__specular": "off"}
@@ -149,6 +153,30 @@ class Renders:
             self.timings.reference_renders += 1
         return self._ref[k]
 
+    def more_passes(self, passes: PhysicalPasses, spp: int, **values) -> PhysicalPasses:
+        """``passes`` (a physical render of ``values``) with ``spp`` more samples in further passes.
+
+        The new passes continue the seed sequence (pass ``k`` drawn with ``seed + k``, ``k`` counting
+        on from the passes already there), so two configurations extended by the same ``spp`` stay
+        paired pass by pass (common random numbers). The cached render itself is not changed (the other
+        experiments keep the compare's spp); the caller holds the extended one.
+        """
+        from ..twin.render import combine_passes
+
+        values = self._normal(values)
+        what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
+        k0 = len(passes.counts)
+        self.say(f"reference render (physical, {spp} more spp, passes from {k0}) {what}")
+        t0 = time.perf_counter()
+        r = self._twin.render(self.frame_with(values), mode="physical", spp=int(spp), seed=self.seed + k0,
+                              progress=False, keep_passes=True)
+        means = list(passes.means) + list(r.pass_means)
+        counts = list(passes.counts) + list(r.pass_counts)
+        rgb, var = combine_passes(means, counts)
+        self.timings.reference += time.perf_counter() - t0
+        self.timings.reference_renders += 1
+        return PhysicalPasses({**passes.layers, "RGB": rgb, "variance": var}, means, counts)
+
 
 @dataclass(frozen=True, eq=False)
 class PhysicalPasses:
@@ -180,6 +208,31 @@ def paired_variance(test_passes: list, ref_passes: list, counts: list) -> np.nda
     d = [np.asarray(t, np.float64) - np.asarray(r, np.float64) for t, r in zip(test_passes, ref_passes,
                                                                                 strict=True)]
     return combine_passes(d, counts)[1]
+
+
+def noise_summary(test, reference, variance, mask) -> dict:
+    """MAE and reference noise of ``test - reference`` over ``mask``, all pixels and resolved pixels.
+
+    The definitions of the compare's metrics (:func:`ocean_ref.experiments.compare._measure`): ``mae``
+    the mean |d| over pixels and channels, ``noise_sigma`` the mean sqrt(variance) over the same
+    entries, and the same two over the *resolved* pixels (sigma of the largest channel at most
+    :data:`RESOLVED_K` times its median over ``mask``).
+    """
+    d = np.abs(np.asarray(test, np.float64) - np.asarray(reference, np.float64))
+    var = np.maximum(np.asarray(variance, np.float64), 0.0)
+    s_px = np.sqrt(var.max(-1))
+    keep = mask & (s_px <= RESOLVED_K * float(np.median(s_px[mask]))) if mask.any() else mask
+    out = {"mae": float(np.mean(d[mask])) if mask.any() else None,
+           "noise_sigma": float(np.mean(np.sqrt(var[mask]))) if mask.any() else None,
+           "mae_resolved": float(np.mean(d[keep])) if keep.any() else None,
+           "noise_sigma_resolved": float(np.mean(np.sqrt(var[keep]))) if keep.any() else None}
+    return out
+
+
+def noise_below_error(summary: dict) -> bool:
+    """Both the mean noise and the resolved pixels' noise below their MAE (:func:`noise_summary`)."""
+    return all(summary[n] is not None and summary[m] is not None and summary[n] < summary[m]
+               for n, m in (("noise_sigma", "mae"), ("noise_sigma_resolved", "mae_resolved")))
 
 
 def water_mask(*results) -> np.ndarray:

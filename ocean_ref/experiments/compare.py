@@ -25,7 +25,7 @@ from realtime.scene import Scene, apply_overrides, load_scene
 from .. import metrics as M
 from ..errors import UsageError
 from . import control, deep, foam, fog, fresnel, specular
-from .base import BASE, Comparison, ExperimentResult, Renders, Timings
+from .base import BASE, RESOLVED_K, Comparison, ExperimentResult, Renders, Timings
 
 EXPERIMENTS = {"control": control.run, "fresnel": fresnel.run, "deep": deep.run, "foam": foam.run,
                "fog": fog.run, "specular": specular.run}
@@ -37,7 +37,6 @@ DISTANCE_EDGES_M = (0.0, 15.0, 30.0, 60.0, 120.0, 240.0, 1e7)
 INCIDENCE_EDGES_DEG = (0.0, 30.0, 60.0, 75.0, 85.0, 90.0)
 METRICS_JSON_VERSION = 1
 _clock = time.perf_counter  # run_compare's ``time`` parameter shadows the module
-RESOLVED_K = 3.0  # a pixel is "resolved" when its reference sigma is at most 3x the median sigma
 # Samples per pixel of the physical reference when --spp is not given: chosen with
 # `ocean-ref bench compare` so the whole compare of the default scene at 640x360 stays under two
 # minutes on 2 cores (see the benchmark's noise table for what that buys).

@@ -1,10 +1,21 @@
 """Fog: the thesis' exp2 fog toward a constant colour against a participating medium.
 
-Both sides start from the same physical (path-traced) render in the base shading. The reference
-adds the physical fog: a homogeneous medium of extinction ``sigma_t = fog_density ln 2`` (so its
-transmittance equals ``exp2(-d rho)``) lit by the same sky and sun (volpath). The test applies the
-real-time fog to the un-fogged physical render, ``mix(fog_colour, L, fogFactor)`` with the fog factor
-the real-time renderer computed per pixel, so only the fog model differs. Metrics count water pixels
+The reference is the physical twin in the base shading with the physical fog: a homogeneous medium
+of extinction ``sigma_t = fog_density ln 2`` (so its transmittance equals ``exp2(-d rho)``) lit by the
+same sky and sun (volpath). The test applies the real-time fog, ``mix(fog_colour, L, fogFactor)`` with
+the fog factor the real-time renderer computed per pixel, to the un-fogged physical render, so only the
+fog model differs.
+
+The un-fogged render is made by the same integrator in the same scene with a vanishing fog
+(:data:`CLEAR_DENSITY`: its transmittance is 1 to float32 precision over the whole fog sphere), not by
+the ``path`` integrator of the base render: volpath draws a free-flight distance on every segment
+inside the medium, so only with the medium present in both scenes does pass ``k`` of the two renders
+consume the same random numbers (common random numbers; the paths part only where the real fog
+scatters). The noise of the *difference*, estimated between the paired passes
+(:func:`~.base.paired_variance`), then drops about five-fold against independent renders (sun
+glints, a per-sample choice between reflection and transmission, are drawn alike on both sides); it
+is what decides whether the fog's error is resolved. Where it is not yet below the error, both renders
+get more passes, up to :data:`MAX_SPP_FACTOR` times the compare's spp. Metrics count water pixels
 only (the thesis fogs the water, not the skybox). The fog colour and density that would fit the
 medium best come from :func:`ocean_ref.analysis.fog.fit_exp2_fog`, least squares over the water
 pixels averaged in bins of distance (the fog factor depends on distance alone, and the averages are
@@ -17,10 +28,26 @@ import numpy as np
 
 from ..analysis.fog import apply_exp2_fog, fit_exp2_fog
 from . import plots
-from .base import BASE, Comparison, ExperimentResult, Figure, Renders, paired_variance, water_mask, with_base
+from .base import (
+    Comparison,
+    ExperimentResult,
+    Figure,
+    Renders,
+    noise_below_error,
+    noise_summary,
+    paired_variance,
+    water_mask,
+    with_base,
+)
 
 FIT_BINS = 64
 FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho]
+# Fog density (per m) of the un-fogged side: 2^(-CLEAR_DENSITY d) = 1 - 7e-10 d/km, 1 in float32 over
+# any fog sphere below 80 km, while volpath still samples the medium as in the fogged scene
+CLEAR_DENSITY = 1e-12
+# The fog pair is rendered with at most this many times the compare's spp: more passes (the seed
+# sequence continued on both sides) while the noise of the difference is not below its error
+MAX_SPP_FACTOR = 2
 
 
 def _fit_binned(L0, Lobs, d, water, given):
@@ -51,29 +78,45 @@ def _fit_binned(L0, Lobs, d, water, given):
 def run(r: Renders) -> ExperimentResult:
     sh = r.scene.shading
     c, rho = np.asarray(sh.fog_colour, np.float64), float(sh.fog_density)
-    clear = r.reference("physical", **BASE)
-    fogged = r.reference("physical", **with_base(shading__fog="exp2"))
-    g = r.realtime(**with_base(shading__fog="exp2"))
+    clear_values = with_base(shading__fog="exp2", shading__fog_density=CLEAR_DENSITY)
+    fog_values = with_base(shading__fog="exp2")
+    clear = r.reference("physical", **clear_values)
+    fogged = r.reference("physical", **fog_values)
+    g = r.realtime(**fog_values)
     water = water_mask(clear, fogged, g)
     f = np.asarray(g.layers["fog"], np.float64)[..., None]  # the shader's fogFactor per pixel
-    L0 = np.asarray(clear.rgb, np.float64)
+    d = np.asarray(clear.layers["distance"], np.float64)
+
     def shortcut(L):  # the real-time fog applied to an un-fogged physical image (the sky stays clear)
         return np.where(water[..., None], c * (1.0 - f) + np.asarray(L, np.float64) * f, L)
 
-    test = shortcut(L0)
-    var = paired_variance([shortcut(m) for m in clear.means], fogged.means, clear.counts)
-    d = np.asarray(clear.layers["distance"], np.float64)
+    def compared(clear, fogged):
+        """The fit and both tests with the variance of test - reference, from the paired passes."""
+        L0 = np.asarray(clear.rgb, np.float64)
+        fit = _fit_binned(L0, np.asarray(fogged.rgb, np.float64), d, water, (tuple(c), rho))
 
-    fit = _fit_binned(L0, np.asarray(fogged.rgb, np.float64), d, water, (tuple(c), rho))
-    def fitted_fog(L):
-        return np.where(water[..., None], apply_exp2_fog(L, d, fit.colour, fit.density), L)
+        def fitted_fog(L):
+            return np.where(water[..., None], apply_exp2_fog(L, d, fit.colour, fit.density), L)
 
-    fitted = fitted_fog(L0)
+        return fit, [(op(L0), paired_variance([op(m) for m in clear.means], fogged.means, clear.counts))
+                     for op in (shortcut, fitted_fog)]
+
+    # more passes for the pair while the noise of a difference is not below its error (deterministic:
+    # the rule reads only the renders, never the clock)
+    fit, pairs = compared(clear, fogged)
+    rounds = [sum(clear.counts)]
+    while (not all(noise_below_error(noise_summary(t, fogged.rgb, v, water)) for t, v in pairs)
+           and sum(clear.counts) + r.spp <= MAX_SPP_FACTOR * r.spp):
+        clear = r.more_passes(clear, r.spp, **clear_values)
+        fogged = r.more_passes(fogged, r.spp, **fog_values)
+        fit, pairs = compared(clear, fogged)
+        rounds.append(sum(clear.counts))
+    (test, var), (fitted, var_fit) = pairs
     comps = [
         Comparison(f"exp2 fog (colour ({', '.join(f'{x:.3g}' for x in c)}), density {rho:g}) vs medium",
                    test, fogged.rgb, var, water),
         Comparison(f"best-fit exp2 fog (density {fit.density:.3g}) vs medium", fitted, fogged.rgb,
-                   paired_variance([fitted_fog(m) for m in clear.means], fogged.means, clear.counts), water),
+                   var_fit, water),
     ]
     dw = d[water]
     if dw.size:
@@ -87,12 +130,17 @@ def run(r: Renders) -> ExperimentResult:
         figures = [Figure("fog_error_vs_distance", png, "Error of the fog term against distance")]
     else:
         figures = []
-    numbers = {"fog_colour": c.tolist(), "fog_density": rho, "fit": fit.to_dict(),
+    numbers = {"fog_colour": c.tolist(), "fog_density": rho, "fit": fit.to_dict(), "spp": rounds[-1],
+               "spp_rounds": rounds,
                "sigma_t_per_m": rho * float(np.log(2.0)),
                "max_water_distance_m": float(dw.max()) if dw.size else None}
     notes = [f"Best fit: colour ({', '.join(f'{x:.3f}' for x in fit.colour)}), density {fit.density:.3g} "
              f"per m (RMS of the distance-binned means {fit.rms:.4f}; the scene's fog: {fit.rms_given:.4f}).",
-             "Water pixels only: the real-time fog leaves the skybox clear."]
+             "Water pixels only: the real-time fog leaves the skybox clear.",
+             f"Both sides rendered with {rounds[-1]} spp in {len(clear.counts)} paired passes (common random "
+             f"numbers: the un-fogged side is the same volpath scene with a vanishing fog, density "
+             f"{CLEAR_DENSITY:g}/m); the noise is that of the difference test - reference, estimated "
+             "between the paired passes."]
     lo_hi = (rho / FIT_RANGE, rho * FIT_RANGE)
     at_bound = rho > 0 and min(abs(np.log(fit.density / b)) for b in lo_hi) < 1e-3
     numbers["fit_density_at_search_bound"] = bool(at_bound)
@@ -102,7 +150,7 @@ def run(r: Renders) -> ExperimentResult:
                      "c (1 - f) is measured.")
     return ExperimentResult(
         name="fog", isolates="fog: exp2 toward a constant colour vs a participating medium",
-        test_label="physical twin without fog + the real-time exp2 fog",
+        test_label="physical twin without fog (volpath, vanishing fog medium) + the real-time exp2 fog",
         reference_label="physical twin, homogeneous fog medium lit by sky and sun (volpath)",
         comparisons=comps, numbers=numbers, notes=notes, figures=figures,
         layers={"fog_factor": f[..., 0].astype(np.float32)}, distance=d)
