@@ -6,7 +6,8 @@ rendering (matched + physical), metrics, report (EXRs, PNGs, HTML/MD). Each stag
 of the total measured in the same run (the issue's target: the total under 2 minutes on 2 cores).
 
 It also checks the issue's noise requirement: for every comparison against a noisy (path-traced)
-reference, the reference's noise (mean per-pixel standard deviation of the mean) against the error it
+reference, the noise of what is compared (mean per-pixel standard deviation of the mean of
+``test - reference``; from paired passes where both sides are path traced) against the error it
 reports (MAE), the noise-corrected RMSE (``sqrt(MSE - mean variance)``), and the same over the
 "resolved" pixels (reference sigma at most 3x its median: the path tracer's noise is heavy-tailed,
 sun glints carry most of it).

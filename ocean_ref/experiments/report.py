@@ -51,7 +51,8 @@ def build_report(metrics: dict, results, renders, g, ref, overall, overall_pair)
                 for c in e["comparisons"]]
         tables = [Table(["comparison", "MAE", "RMSE", "PSNR dB", "CIEDE2000 mean", "CIEDE2000 p95",
                          "HDR-FLIP", "outside noise", "noise sigma", "RMSE less noise"], rows,
-                        "each comparison (noise sigma: mean std of the reference per pixel; RMSE less noise: "
+                        "each comparison (noise sigma: mean std of test - reference per pixel from the noisy "
+                        "side(s), paired passes where both are path traced; RMSE less noise: "
                         "sqrt(MSE - mean variance), the error of the term itself), over "
                         f"{e['comparisons'][0]['pixels']} pixels")]
         bands = e["comparisons"][0]["bands"]
