@@ -24,12 +24,6 @@ that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx
     hdr = r.target(frame.size, layers=False).color_attachments[0]   # texture for a tone-map pass
     r.draw(frame, framebuffer=ctx.screen) # or straight into the window (values clip at 1 there)
 
-GerstnerPerlin is drawn in two passes: transform feedback runs ``water_gp_vs.glsl`` once per grid vertex
-into a GPU buffer (``GP_VARYINGS``: P, N, T, B, J), and the indexed draw reads that buffer through
-``water_gp_draw_vs.glsl``, which only transforms and forwards. The displacement is the same code on the
-same inputs (images are bit-identical to a one-pass draw on llvmpipe), but an indexed draw shades a shared
-vertex once per primitive batch it falls in, so the Gerstner sum no longer runs several times per vertex.
-
 ``layers=False`` skips the P/N/factor attachments (cheaper; the default ``layers=True`` target has all
 four, as captures need). ``draw`` binds the framebuffer it draws into and sets the viewport to the
 frame's camera size (match the camera size to the window, or blit); the caller owns a framebuffer it
@@ -76,11 +70,6 @@ MAX_WAVES = 64  # the scene's waves.wave_count upper bound
 ENV_LOOKUPS = ("equirect", "cube")
 MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest goes first
 SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
-# GerstnerPerlin: the outputs of water_gp_vs.glsl captured by transform feedback (interleaved, 13 floats
-# per vertex), the vertex attributes of the draw pass water_gp_draw_vs.glsl in this order
-GP_VARYINGS = ("vPositionW", "vNormal", "vTangent", "vBinormal", "vJacobian")
-GP_LAYOUT = ("3f 3f 3f 3f 1f", "inPositionW", "inNormal", "inTangent", "inBinormal", "inJacobian")
-GP_STRIDE = 13 * 4  # bytes per vertex of the feedback buffer
 
 DEFINES = {
     "PI": math.pi,
@@ -213,18 +202,16 @@ class Renderer:
         self.ctx.__enter__()
 
     # ------------------------------------------------------------------------------------------------
-    def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0,
-                fragment: str | None = None):
+    def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0):
         """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``).
 
         ``wave_count`` is the GerstnerPerlin loop length, compiled in as ``WAVE_COUNT`` (one program per
-        count; the life cycle keeps the count, so this compiles once per scene). ``fragment`` names
-        another fragment shader file than ``<name>_fs.glsl``.
+        count; the life cycle keeps the count, so this compiles once per scene).
         """
         self.make_current()
-        key = (name, tuple(varyings), int(wave_count), fragment)
+        key = (name, tuple(varyings), int(wave_count))
         if key not in self._programs:
-            fs = None if varyings else (fragment or f"{name}_fs.glsl")
+            fs = None if varyings else f"{name}_fs.glsl"
             defines = {**self._defines, "WAVE_COUNT": int(wave_count)}
             self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=defines,
                                                 varyings=varyings, search=self.shader_dir)
@@ -232,12 +219,8 @@ class Renderer:
 
     def _water_program(self, frame):
         if self._mode == "gp":
-            return self.program("water_gp_draw", fragment="water_gp_fs.glsl")
+            return self.program("water_gp", wave_count=len(frame.waves))
         return self.program("water")
-
-    def _gp_feedback_program(self, frame):
-        """water_gp_vs.glsl capturing GP_VARYINGS: the Gerstner surface, once per grid vertex."""
-        return self.program("water_gp", varyings=GP_VARYINGS, wave_count=len(frame.waves))
 
     def target(self, size: tuple[int, int], layers: bool = True):
         """The cached float framebuffer of ``size`` (W, H) with a depth buffer: four RGBA32F attachments
@@ -379,13 +362,6 @@ class Renderer:
             self._src[slot] = arr
         if gp:
             realloc |= self._buffer("rest", frame.rest_positions)
-            V = int(np.prod(frame.grid_shape))
-            fb = self._bufs.get("gpv")
-            if fb is None or fb.size != V * GP_STRIDE:  # the feedback pass writes it on the GPU
-                if fb is not None:
-                    fb.release()
-                self._bufs["gpv"] = self.ctx.buffer(reserve=V * GP_STRIDE)
-                realloc = True
         else:
             realloc |= self._buffer("pos", frame.positions)
             realloc |= self._buffer("nrm", frame.normals)
@@ -399,23 +375,13 @@ class Renderer:
                 old.release()
             self._vaos[mode] = self._water_vao(mode, prog)
             self._vao_program[mode] = prog
-        if gp:
-            tf = self._gp_feedback_program(frame)
-            if realloc or "gp_tf" not in self._vaos or self._vao_program.get("gp_tf") is not tf:
-                old = self._vaos.pop("gp_tf", None)
-                if old is not None:
-                    old.release()
-                # only inRestPosition is active: the feedback program compiles the grid UVs out
-                rest = self._bufs["rest"]
-                self._vaos["gp_tf"] = self.ctx.vertex_array(tf, [(rest, "3f", "inRestPosition")])
-                self._vao_program["gp_tf"] = tf
         self._index_count = frame.indices.size
         self._vertex_count = int(np.prod(frame.grid_shape))
 
     def _water_vao(self, mode: str, program):
         b = self._bufs
         if mode == "gp":
-            content = [_interleaved(program, b["gpv"], GP_LAYOUT), (b["guv"], "2f", "inGridUV")]
+            content = [(b["rest"], "3f", "inRestPosition"), (b["guv"], "2f", "inGridUV")]
         else:
             content = [(b["pos"], "3f", "inPosition"), (b["nrm"], "3f", "inNormal"),
                        (b["guv"], "2f", "inGridUV"), (b["fh"], "1f", "inFoamHeuristic"),
@@ -522,12 +488,6 @@ class Renderer:
         self.ctx.enable(mgl.DEPTH_TEST)
         self.ctx.depth_func = "<"
         if self._index_count:
-            if self._mode == "gp":
-                # pass 1: the Gerstner surface of every grid vertex into the feedback buffer (the
-                # draw below reads it as vertex attributes; nothing leaves the GPU)
-                tf = self._gp_feedback_program(frame)
-                self._wave_uniforms(tf, frame)
-                self._vaos["gp_tf"].transform(self._bufs["gpv"], mode=mgl.POINTS, vertices=self._vertex_count)
             prog = self._water_program(frame)
             self._uniforms(prog, frame)
             self._vaos[self._mode].render(mgl.TRIANGLES)
@@ -638,15 +598,6 @@ class Renderer:
         self._sky_vbo.release()
         self._vaos, self._bufs, self._tex, self._targets, self._programs, self._src = {}, {}, {}, {}, {}, {}
         self._vao_program, self._trivial_key, self._staging = {}, None, {}
-
-
-def _interleaved(program, buf, layout: tuple[str, ...]) -> tuple:
-    """A vertex-array entry for an interleaved buffer whose attributes the compiler may have dropped
-    (e.g. the Jacobian when no shader output needs it): inactive ones become padding of their size."""
-    fmts, names = layout[0].split(), layout[1:]
-    used = [n in program for n in names]
-    fmt = " ".join(f if u else f"{4 * int(f[:-1])}x" for f, u in zip(fmts, used, strict=True))
-    return (buf, fmt, *(n for n, u in zip(names, used, strict=True) if u))
 
 
 def _gpu(frame) -> bool:
