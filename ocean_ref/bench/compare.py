@@ -49,6 +49,8 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
     print(f"renders: {tm['realtime_renders']} real-time, {tm['reference_renders']} reference")
     ctrl = res.metrics["experiments"]["control"]["comparisons"][0]["metrics"]["mae"]
     print(f"control MAE {ctrl:.3g} (must be < 1e-3: {'yes' if ctrl < 1e-3 else 'NO'})")
+    fog_spp = res.metrics["experiments"]["fog"]["numbers"]["spp_rounds"]
+    print(f"fog pair (common random numbers): {fog_spp[-1]} spp (rounds {fog_spp})")
 
     print(f"\n{'comparison':<44} {'MAE':>7} {'noise':>7} {'median':>7} {'ok':>3} {'RMSE-n':>7} "
           f"{'resolved: px':>12} {'MAE':>7} {'noise':>7} {'ok':>3}")
@@ -74,7 +76,8 @@ def main(quick: bool = False, spp: int | None = None) -> dict:
                   f"{m['resolved_fraction']:12.1%} {m['mae_resolved']:7.4f} {m['noise_sigma_resolved']:7.4f} "
                   f"{'yes' if ok_r else 'NO':>3}")
     smallest = min((r["mae"] for r in noise_rows), default=None)
-    out = {"control_mae": ctrl, "scene": SCENE.stem, "size": list(size), "spp": used_spp, "wall_s": wall,
+    out = {"control_mae": ctrl, "fog_spp": fog_spp[-1], "scene": SCENE.stem, "size": list(size),
+           "spp": used_spp, "wall_s": wall,
            **tm,
            "shares": {s: tm[s] / tm["total"] for s in stages}, "target_s": TARGET_S,
            "target_met": wall < TARGET_S, "noise": noise_rows, "smallest_noisy_mae": smallest,

@@ -168,6 +168,10 @@ class Renders:
         k0 = len(passes.counts)
         self.say(f"reference render (physical, {spp} more spp, passes from {k0}) {what}")
         t0 = time.perf_counter()
+        if self._twin is None:
+            from ..twin.render import Twin
+
+            self._twin = Twin(self.variant)
         r = self._twin.render(self.frame_with(values), mode="physical", spp=int(spp), seed=self.seed + k0,
                               progress=False, keep_passes=True)
         means = list(passes.means) + list(r.pass_means)
