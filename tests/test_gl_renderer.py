@@ -168,3 +168,33 @@ def test_skybox_faces_are_rotations_onto_the_six_axes():
     for k, R in FACE_ROTATIONS.items():
         assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1.0), k
         assert np.array_equal(R @ [0, 0, 1], axes[k]), k  # the quad's normal goes to the face's axis
+
+
+def test_readback_equals_the_raw_attachments_and_results_own_their_memory(renderer):
+    # read() goes through reused staging arrays and GL_RGB reads: check it against a plain RGBA read of
+    # every attachment, and that a later read never changes (or shares memory with) an earlier result
+    from realtime.gl.renderer import LAYOUT, N_ATTACHMENTS
+
+    a, b, _ = frames()
+    ra = renderer.render(a, layers=True)
+    fbo = renderer.target(a.size, layers=True)
+    W, H = a.size
+    raw = [np.frombuffer(fbo.read(viewport=(0, 0, W, H), components=4, attachment=i, dtype="f4"),
+                         np.float32).reshape(H, W, 4)[::-1] for i in range(N_ATTACHMENTS)]
+    for name, (att, sl) in LAYOUT.items():
+        want = raw[att][..., sl]
+        want = want[..., 0] if want.shape[-1] == 1 else want
+        got = ra.rgb if name == "RGB" else ra.layers[name]
+        assert got.dtype == np.float32 and got.flags.c_contiguous, name
+        assert np.array_equal(got, want), name
+    assert ra.layers["mask"].max() == 1.0 and ra.layers["mask"].min() == 0.0  # water and sky both seen
+    keep = {k: v.copy() for k, v in ra.exr_layers().items()}
+    rb = renderer.render(b, layers=True)
+    rc = renderer.render(b, layers=False)
+    arrays = list(ra.exr_layers().values()) + list(rb.exr_layers().values()) + list(rc.exr_layers().values())
+    for i, x in enumerate(arrays):
+        for y in arrays[i + 1:]:
+            assert not np.shares_memory(x, y)
+    for k, v in ra.exr_layers().items():
+        assert np.array_equal(v, keep[k]), k  # untouched by the later reads
+    assert np.abs(rb.rgb - ra.rgb).max() > 0.05 and np.array_equal(rc.rgb, rb.rgb)

@@ -3,6 +3,7 @@ stepping, strategy switching, invisible frames, saving; and the foam texture."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -503,3 +504,54 @@ def test_frame_waves_do_not_change_with_the_strategy():
     assert not f.waves.k.flags.writeable and f.waves.k.dtype == oc.strategy.ws.k.dtype
     with pytest.raises(OceanError, match=r"bad_shape_test.*normals of shape \(575, 3\)"):
         frame_of(BadShapeTest())
+
+
+# --- the deferred numpy twin of GPU-displaced strategies ---------------------------------------------------
+def gp_scene():
+    return load_scene(ROOT / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=40", "time.dt=0.05"])
+
+
+def test_gpu_twin_is_deferred_and_equals_the_twin_read_at_once():
+    from realtime.frame import GEOMETRY_FIELDS, Deferred
+    from realtime.waves.gerstner_perlin import GerstnerPerlin
+
+    sc = gp_scene()
+    late, now = Ocean(sc, size=(96, 54)), Ocean(sc, size=(96, 54))
+    t = 0.0
+    for _ in range(30):  # the life cycle runs: waves die and are re-drawn in place
+        t += 0.05
+        f, g = late.step(t), now.step(t)
+        ref = {k: getattr(g, k) for k in GEOMETRY_FIELDS}  # read at once
+    assert all(isinstance(f.__dict__["_" + k], Deferred) for k in GEOMETRY_FIELDS)  # not computed yet
+    for _ in range(40):
+        t += 0.05
+        late.step(t)  # the strategy moves on before anyone reads f
+    assert late.time > f.time + 1.9  # the ocean (and its life cycle) moved on: the twin uses f's own inputs
+    for k in GEOMETRY_FIELDS:
+        a = getattr(f, k)
+        assert a.dtype == np.float32 and not a.flags.writeable, k
+        assert a.tobytes() == ref[k].tobytes(), k  # identical to the eager read
+        assert getattr(f, k) is a, k  # computed once, then stored
+    # and it is the twin of the Frame's own waves at the Frame's time
+    s = GerstnerPerlin.surface_of(f.waves, f.rest_positions[:, 0], f.rest_positions[:, 2], f.time)
+    assert s.positions.astype(np.float32).tobytes() == f.positions.tobytes()
+    np.testing.assert_array_equal(f.foam_heuristic, f.normals[:, 1])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        f.positions = f.rest_positions
+
+
+def test_an_error_of_the_deferred_twin_is_raised_by_the_first_read():
+    from realtime.waves.gerstner_perlin import GerstnerPerlin
+
+    class NanTwin(GerstnerPerlin):
+        @staticmethod
+        def surface_of(w, x0, z0, t):
+            s = GerstnerPerlin.surface_of(w, x0, z0, t)
+            s.positions[0, 1] = np.nan
+            return s
+
+    sc = gp_scene()
+    f = Ocean(sc, NanTwin(sc.waves), size=(96, 54)).step(0.0)  # the GL path needs no twin: no error yet
+    assert f.visible and f.rest_positions.shape == (1600, 3)
+    with pytest.raises(OceanError, match="non-finite positions"):
+        _ = f.positions
