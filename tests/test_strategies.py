@@ -426,3 +426,31 @@ def test_perlin_heights_are_scaled_fbm_with_analytic_normals():
     f32 = started("perlin", w, dtype=np.float32).surface(x0, z0, t)
     np.testing.assert_allclose(f32.positions, S.positions, atol=1e-4)
     np.testing.assert_allclose(f32.normals, S.normals, atol=1e-4)
+
+
+def test_smooth_map_from_layer_parts_equals_the_slice_evaluation():
+    # the per-layer split n = n[T0] + w n[D] + (1-w) fz n[K0] + w (fz-1) n[K1] against the direct
+    # plane evaluation (table at z, then the gather): the same noise up to float32 rounding, exactly
+    # the layer at integer z, and the layer wraps at 256 like the lattice
+    from realtime.noise import perlin3, tile_blend
+    from realtime.waves.normal_map import _LAYERS, _rotated, _smooth_points, smooth_height_map
+
+    S, F = 64, 8.0
+    pts, i, j = _smooth_points(S, F)
+
+    def direct(z):
+        n = pts.evaluate(float(z), False).reshape(4, S, S)
+        return tile_blend(n[0], n[1], n[2], n[3], i, j, np.float32(S), np.float32(S))
+
+    for z in (0.0, 0.37, 0.999, 1.0, 5.5, 255.75, 256.25, 1000.125):
+        got = smooth_height_map(S, z, F)
+        assert got.dtype == np.float32 and got.shape == (S, S)
+        np.testing.assert_allclose(got, direct(z), rtol=0, atol=1e-6, err_msg=str(z))
+    assert np.array_equal(smooth_height_map(S, 3.0, F), direct(3.0))  # fz = 0: layer 3 itself
+    np.testing.assert_allclose(smooth_height_map(S, 256.25, F), smooth_height_map(S, 0.25, F), atol=1e-6)
+    assert len(_LAYERS) <= 2  # bounded cache
+    # and the float64 reference formula at a point between layers
+    x, y = (a.astype(np.float64) / F for a in _rotated(i, j, S))
+    n = perlin3(x, y, np.full_like(x, 7.6)).reshape(4, S, S)
+    want = tile_blend(n[0], n[1], n[2], n[3], i.astype(np.float64), j.astype(np.float64), S, S)
+    np.testing.assert_allclose(smooth_height_map(S, 7.6, F), want, atol=2e-5)

@@ -35,7 +35,9 @@ divided by F, so a noise feature spans F texels, and the time input is continuou
 ``z = t * noise_speed``, so the bumps evolve instead of shimmering; eq. 4 keeps the map periodic (its
 proof only uses that the four calls take the offsets (i - S), (j - S)). The height differences are
 multiplied by F (slope per feature rather than per texel) so ``bumpyness`` means about the same in
-both variants. F = 1 is the thesis' map exactly.
+both variants. F = 1 is the thesis' map exactly. Per frame it costs three multiply-adds over the
+texel inputs: between two lattice planes the noise is linear in four per-layer parts, evaluated once
+per layer (:func:`_smooth_layer`; a new layer every 1 / noise_speed seconds costs ~20 ms at 256^2).
 
 References
 ----------
@@ -132,15 +134,69 @@ def _smooth_points(S: int, feature: float):
     return SlicePoints(x / np.float32(feature), y / np.float32(feature), np.float32), i, j
 
 
+LAYER_CACHE = 2  # lattice layers kept by _smooth_layer (the current one and the one before)
+_LAYERS: dict[tuple[int, float, int], tuple[np.ndarray, ...]] = {}
+
+
+def _smooth_layer(S: int, feature: float, Z: int) -> tuple[np.ndarray, ...]:
+    """The noise of the smooth map's texel inputs on lattice layer ``Z`` split into its z parts.
+
+    Between the lattice planes Z and Z + 1 the noise is linear in the per-cell table of
+    :func:`realtime.noise._slice_table`, which is ``T0 + w D + (1 - w) fz K(S0) + w (fz - 1) K(S1)``
+    (w = fade(fz); T0, D: layer Z and the step to layer Z + 1; K(S0), K(S1): the gradients' z
+    components in the constant rows). So at fixed points
+    ``n(z) = n[T0] + w n[D] + (1 - w) fz n[K(S0)] + w (fz - 1) n[K(S1)]``, with each n[.] evaluated
+    once per layer (every 1 / noise_speed seconds) and a frame costing three multiply-adds instead
+    of the table and the gather (~5 ms at 256^2). Returns the four (4 * S * S,) arrays.
+    """
+    from realtime.noise import CHUNK, _layer_step, _layer_table
+
+    key = (S, feature, Z)
+    hit = _LAYERS.get(key)
+    if hit is not None:
+        return hit
+    pts, _, _ = _smooth_points(S, feature)
+    ds = pts.dtype.str
+    T0, S0 = _layer_table(Z, ds)
+    D, S1 = _layer_step(Z, ds)
+    tables = [T0, D]
+    for Sk in (S0, S1):  # only the constant rows (4, 5, 10, 11) carry the z gradients
+        K = np.zeros_like(T0)
+        K[4:6], K[10:12] = Sk[0:2], Sk[2:4]
+        tables.append(K)
+    N = pts.idx.size
+    parts = []
+    for table in tables:
+        n = np.empty(N, pts.dtype)
+        for lo in range(0, N, CHUNK):
+            sl = slice(lo, min(lo + CHUNK, N))
+            n[sl] = pts._block(table, sl, False)[0]
+        n.flags.writeable = False
+        parts.append(n)
+    while len(_LAYERS) >= LAYER_CACHE:
+        _LAYERS.pop(next(iter(_LAYERS)))
+    _LAYERS[key] = hit = tuple(parts)
+    return hit
+
+
 def smooth_height_map(S: int, z: float, feature: float, i=None, j=None) -> np.ndarray:
     """Tileable heights (S, S) float32 of features ``feature`` texels wide at continuous time ``z``.
 
     With index arrays ``i``, ``j`` (any integers, e.g. S to check the period) it evaluates those
-    texels pointwise instead.
+    texels pointwise instead. The full map combines the per-layer parts of :func:`_smooth_layer`.
     """
     if i is None:
-        pts, i, j = _smooth_points(int(S), float(feature))
-        n = pts.evaluate(float(z), False).reshape(4, S, S)
+        S, z = int(S), float(z)
+        _, i, j = _smooth_points(S, float(feature))
+        Zf = math.floor(z)
+        fz = z - Zf  # Python floats: the float32 parts stay float32
+        w = float(fade(fz))
+        nT0, nD, nS0, nS1 = _smooth_layer(S, float(feature), Zf & 255)
+        n = nD * w
+        n += nT0
+        n += nS0 * ((1 - w) * fz)
+        n += nS1 * (w * (fz - 1))
+        n = n.reshape(4, S, S)
     else:
         i, j = (a.astype(np.float32) for a in np.broadcast_arrays(np.asarray(i), np.asarray(j)))
         x, y = _rotated(i, j, S)
