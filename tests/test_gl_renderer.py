@@ -4,6 +4,7 @@ caller's framebuffer, and typed errors for inconsistent Frames."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ import pytest
 from realtime.envmap import smooth_env
 from realtime.errors import GLContextError
 from realtime.scene import scene_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.gl
 
@@ -198,3 +201,30 @@ def test_readback_equals_the_raw_attachments_and_results_own_their_memory(render
     for k, v in ra.exr_layers().items():
         assert np.array_equal(v, keep[k]), k  # untouched by the later reads
     assert np.abs(rb.rgb - ra.rgb).max() > 0.05 and np.array_equal(rc.rgb, rb.rgb)
+
+
+def test_water_batches_give_the_same_image_bit_for_bit(renderer):
+    # the water goes out in index ranges with a glFlush between them (llvmpipe overlaps binning and
+    # shading); same triangles, same order, same depth tests: nothing may change, in any layer
+    from realtime.gl.context import gl_flush
+    from realtime.ocean import build_frame
+    from realtime.scene import load_scene
+
+    assert gl_flush()  # the flush is found here (else the batches would not overlap anything)
+    sc = load_scene(ROOT / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=48"])
+    gp = build_frame(sc, 0.5, size=(160, 90))
+    a, _, _ = frames()
+    default = renderer.water_batches
+    try:
+        for fr in (a, gp):
+            renderer.water_batches = 1
+            ref = renderer.render(fr)
+            assert ref.layers["mask"].mean() > 0.3  # plenty of water drawn
+            for nb in (2, 7, default, 10**6):  # uneven splits, and more batches than triangles
+                renderer.water_batches = nb
+                got = renderer.render(fr)
+                assert np.array_equal(got.rgb, ref.rgb), nb
+                for k in ref.layers:
+                    assert np.array_equal(got.layers[k], ref.layers[k]), (nb, k)
+    finally:
+        renderer.water_batches = default

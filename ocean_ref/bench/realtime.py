@@ -3,8 +3,10 @@
 For each wave strategy at 640x360 and 1280x720 (mesh 256², the default scene's view) one frame is
 split into four phases, separated by ``ctx.finish()`` so each is timed on its own:
 
-* ``cpu``: ``Ocean.step(t)`` -- life cycle, projected mesh, surface (the numpy twin for GerstnerPerlin),
-  normal map, Frame;
+* ``cpu``: ``Ocean.step(t)`` -- life cycle, projected mesh, surface, normal map, Frame (GerstnerPerlin:
+  the numpy twin of the vertex shader is deferred to the first read of the Frame's geometry, which the
+  GL path never does; the smooth normal map recomputes its per-layer parts once per lattice layer,
+  every 1/noise_speed s, a ~20 ms frame the medians do not show);
 * ``upload``: ``Renderer.prepare`` -- vertex buffers, normal map, (cached) textures;
 * ``draw``: ``Renderer.draw(layers=False)`` -- water and skybox shaders into the RGB + mask target (the
   viewer's path; captures also write the P/N/factor layers);

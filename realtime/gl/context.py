@@ -13,6 +13,8 @@ The renderer itself never creates a context: it takes a ``moderngl.Context``. Tw
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from ..errors import GLContextError
 
 REQUIRED_GL = 330  # GLSL 3.30 core: uniform arrays, transform feedback, multiple render targets
@@ -84,3 +86,29 @@ def renderer_string(ctx) -> str:
     """'<renderer> | <version>' of a context, for metadata (e.g. 'llvmpipe (LLVM 15.0.6, 256 bits) | 4.5')."""
     info = ctx.info
     return f"{info.get('GL_RENDERER', '?')} | {info.get('GL_VERSION', '?')}"
+
+
+@lru_cache(maxsize=1)
+def _gl_flush_fn():
+    """``glFlush`` of the current context via libglvnd's dispatch (EGL or GLX), or None."""
+    import ctypes
+
+    for lib in ("libOpenGL.so.0", "libGL.so.1", "libGL.so"):
+        try:
+            fn = ctypes.CDLL(lib).glFlush
+        except (OSError, AttributeError):
+            continue
+        fn.restype, fn.argtypes = None, []
+        return fn
+    return None
+
+
+def gl_flush() -> bool:
+    """Submit the queued GL commands without waiting for them (``glFlush``; moderngl only offers
+    ``finish``). False where no GL library with ``glFlush`` is found: then nothing happens, which is
+    always correct, only less overlapped. Used between the renderer's water batches."""
+    fn = _gl_flush_fn()
+    if fn is None:
+        return False
+    fn()
+    return True

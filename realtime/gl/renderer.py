@@ -59,6 +59,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OceanError
+from .context import gl_flush
 from .program import build_program
 
 # Fidelity switches -> the integers the shaders compare against (passed as #defines, never literals).
@@ -70,6 +71,12 @@ MAX_WAVES = 64  # the scene's waves.wave_count upper bound
 ENV_LOOKUPS = ("equirect", "cube")
 MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest goes first
 SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
+# The water is submitted in this many consecutive index ranges with a glFlush after each: llvmpipe then
+# rasterises and shades one batch on its threads while the application thread runs the vertex shader
+# and bins the next (one draw call is binned whole before any pixel is shaded). The triangles keep
+# their order and the depth test sees them as before, so the image is bit-identical (tested); 8 was the
+# fastest of 1-32 at 1280x720 (draw 67 -> 57 ms, best of 14); on a GPU the flushes cost next to nothing.
+WATER_BATCHES = 8
 
 DEFINES = {
     "PI": math.pi,
@@ -185,6 +192,7 @@ class Renderer:
         self._vaos: dict[str, object] = {}
         self._src: dict[str, np.ndarray] = {}  # host arrays behind the grid buffers (idx, guv)
         self._trivial_key: tuple | None = None
+        self.water_batches = WATER_BATCHES
         self._staging: dict[str, np.ndarray] = {}  # host buffers of read(), reused between frames
         self._vao_program: dict[str, object] = {}  # the program each water vertex array was built for
         self._index_count = 0
@@ -490,7 +498,13 @@ class Renderer:
         if self._index_count:
             prog = self._water_program(frame)
             self._uniforms(prog, frame)
-            self._vaos[self._mode].render(mgl.TRIANGLES)
+            vao, tri = self._vaos[self._mode], self._index_count // 3
+            nb = max(1, min(int(self.water_batches), tri))
+            edges = [3 * (tri * k // nb) for k in range(nb + 1)]
+            for first, last in zip(edges[:-1], edges[1:], strict=True):
+                vao.render(mgl.TRIANGLES, vertices=last - first, first=first)
+                if nb > 1:
+                    gl_flush()
         # skybox: six faces of one shared quad, each placed by its own rotation; no depth writes
         sky = self.program("sky")
         _write_mat(sky, "mvp", cam.view_projection)
