@@ -557,28 +557,28 @@ class Renderer:
         W, H = int(size[0]), int(size[1])
         fbo = framebuffer if framebuffer is not None else self.target((W, H), layers)
         atts = range(N_ATTACHMENTS) if layers else range(1)
-        # Reused host staging arrays: glReadPixels into memory that is already mapped costs ~1 ms at
-        # 1280x720 where a fresh 14.7 MB buffer costs ~5 ms of page faults. The 3-channel layers are
-        # read as GL_RGB (GL drops the 4th component), so flipping them is a copy of whole contiguous
-        # rows (~1 ms) rather than numpy's 3-of-4 strided gather (~4.5 ms); the single channels come
-        # from one RGBA read. Each layer is copied (flipped) once into its own new array, so results
-        # never share memory with the staging arrays or with each other.
+        # One reused host staging array: glReadPixels into memory that is already mapped costs ~1 ms at
+        # 1280x720 where a fresh 14.7 MB buffer costs ~5 ms of page faults. Each layer is then copied
+        # (flipped) once into its own new array, so results never share memory with the staging array
+        # or with each other; a 3-channel layer is copied as 12-byte items (one void item per pixel),
+        # ~1.2 ms where numpy's 3-of-4 float gather takes ~4.5 ms.
         out: dict[str, np.ndarray] = {}
-        vp = (0, 0, W, H)
+        st = self._staging_array("rgba", H, W, 4)
         for a in atts:
-            names = [n for n, (att, _) in LAYOUT.items() if att == a and (layers or n in ("RGB", "mask"))]
-            if any(LAYOUT[n][1].stop - LAYOUT[n][1].start == 3 for n in names):
-                st3 = self._staging_array("rgb", H, W, 3)
-                fbo.read_into(st3, viewport=vp, components=3, attachment=a, dtype="f4")
-            if any(LAYOUT[n][1].stop - LAYOUT[n][1].start == 1 for n in names):
-                st4 = self._staging_array("rgba", H, W, 4)
-                fbo.read_into(st4, viewport=vp, components=4, attachment=a, dtype="f4")
-            for n in names:
-                sl = LAYOUT[n][1]
-                if sl.stop - sl.start == 3:
-                    out[n] = np.ascontiguousarray(st3[::-1])
-                else:
-                    out[n] = np.ascontiguousarray(st4[::-1, :, sl.start])
+            fbo.read_into(st, viewport=(0, 0, W, H), components=4, attachment=a, dtype="f4")
+            flipped = st[::-1]
+            for n, (att, sl) in LAYOUT.items():
+                if att != a or not (layers or n in ("RGB", "mask")):
+                    continue
+                c = sl.stop - sl.start
+                if c == 1:
+                    out[n] = np.ascontiguousarray(flipped[..., sl.start])
+                    continue
+                items = np.dtype({"names": ["v"], "formats": [f"V{4 * c}"], "offsets": [4 * sl.start],
+                                  "itemsize": 16})
+                v = np.empty((H, W, c), np.float32)
+                v.view(f"V{4 * c}").reshape(H, W)[...] = flipped.view(items).reshape(H, W)["v"]
+                out[n] = v
         rgb = out.pop("RGB")
         return RenderResult(rgb, {k: out[k] for k in LAYER_NAMES if k in out})
 
