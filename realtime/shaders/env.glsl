@@ -10,7 +10,9 @@ uniform vec2 envSize;     // (W, H) texels
 uniform mat3 envToLocal;
 
 vec3 env_equirect(vec3 d) {
-    vec3 v = normalize(envToLocal * d);
+    // not normalised: both angles are atan2 of two components of v, which no length of v changes
+    // (the sky's interpolated cube direction is not unit either); saves a normalize per pixel
+    vec3 v = envToLocal * d;
     float u = atan(v.x, -v.z) / (2.0 * PI);
     float th = atan(length(v.xz), v.y) / PI;
     float t = (th * (envSize.y - 1.0) + 0.5) / envSize.y;
