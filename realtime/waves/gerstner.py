@@ -25,8 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Surface, WaveSet, WaveStrategy
-from .lifecycle import WaveLifeCycle
+from .base import LifeCycleStrategy, Surface, WaveSet
 from .sumwaves import WaveSums, as_points
 
 
@@ -66,42 +65,19 @@ def gerstner_weights(w: WaveSet) -> np.ndarray:
     return W
 
 
-class Gerstner(WaveStrategy):
+class Gerstner(LifeCycleStrategy):
     """Gerstner (trochoidal) waves on the CPU with the steepness limit of the module docstring."""
 
     name = "gerstner"
     label = "Gerstner waves"
+    limit_steepness = moves_horizontally = True
 
     def __init__(self, waves, *, dtype=np.float32):
-        self.dtype = np.dtype(dtype)
-        self.life = WaveLifeCycle(waves, limit_steepness=True, label=self.name)
+        super().__init__(waves, dtype=dtype)
         self._sums = WaveSums(self.dtype)
-
-    def advance(self, t: float, dt: float) -> None:
-        self.life.advance(t, dt)
 
     def surface(self, x0, z0, t: float) -> Surface:
         x0, z0 = as_points(x0, z0, self.dtype)
         w = self.wave_set()
         sums = self._sums.sums(x0, z0, t, w.k, w.direction, w.omega, w.phase, gerstner_weights(w))
         return gerstner_frame(x0, z0, sums)
-
-    @property
-    def max_amp(self) -> float:
-        return float(np.sum(self.life.amplitude))
-
-    @property
-    def horizontal_offset(self) -> float:
-        return float(np.sum(self.life.amplitude))  # |x - x0|, |z - z0| <= sum a_i
-
-    @property
-    def limited(self) -> bool:
-        """True when the steepness cap scaled the amplitudes down."""
-        return self.life.limited
-
-    @property
-    def notes(self) -> tuple[str, ...]:
-        return (self.life.note,) if self.life.note else ()
-
-    def wave_set(self) -> WaveSet:
-        return self.life.wave_set()

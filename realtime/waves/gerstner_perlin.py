@@ -26,28 +26,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Surface, WaveSet, WaveStrategy
-from .lifecycle import WaveLifeCycle
+from .base import LifeCycleStrategy, Surface, WaveSet
 from .normal_map import normal_map, time_ms
 from .sumwaves import as_points
 
 
-class GerstnerPerlin(WaveStrategy):
+class GerstnerPerlin(LifeCycleStrategy):
     """Gerstner waves on the GPU (numpy twin here) plus the tileable Perlin normal map."""
 
     name = "gerstner_perlin"
     label = "Gerstner waves + Perlin normal map (GPU)"
     gpu_displacement = True
+    limit_steepness = moves_horizontally = True
 
     def __init__(self, waves, *, dtype=np.float32):
-        self.dtype = np.dtype(np.float32)  # the twin is float32 like the shader, whatever is asked
-        self.cfg = waves
-        self.life = WaveLifeCycle(waves, limit_steepness=True, label=self.name)
+        super().__init__(waves, dtype=np.float32)  # the twin is float32 like the shader, whatever is asked
         self._map_key = None
         self._map = None
-
-    def advance(self, t: float, dt: float) -> None:
-        self.life.advance(t, dt)
 
     def surface(self, x0, z0, t: float) -> Surface:
         return self.surface_of(self.wave_set(), x0, z0, t)
@@ -85,25 +80,6 @@ class GerstnerPerlin(WaveStrategy):
                        normals=np.stack([nx * inv, ny * inv, nz * inv], -1),
                        tangents=np.stack([tx, ty, tz], -1), binormals=np.stack([bx, by, bz], -1),
                        jacobian=bx * tz - tx * bz)
-
-    @property
-    def max_amp(self) -> float:
-        return float(np.sum(self.life.amplitude))
-
-    @property
-    def horizontal_offset(self) -> float:
-        return float(np.sum(self.life.amplitude))
-
-    @property
-    def limited(self) -> bool:
-        return self.life.limited
-
-    @property
-    def notes(self) -> tuple[str, ...]:
-        return (self.life.note,) if self.life.note else ()
-
-    def wave_set(self) -> WaveSet:
-        return self.life.wave_set()
 
     def normal_map(self, t: float) -> np.ndarray:
         """(S, S, 3) float32 normal map packed to [0, 1] (cached per integer millisecond)."""

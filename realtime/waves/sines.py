@@ -10,24 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Surface, WaveSet, WaveStrategy
-from .lifecycle import WaveLifeCycle
+from .base import LifeCycleStrategy, Surface
 from .sumwaves import WaveSums, as_points
 
 
-class SumSinus(WaveStrategy):
+class SumSinus(LifeCycleStrategy):
     """Sum of sine waves (height field)."""
 
     name = "sines"
     label = "Sum of sines"
 
     def __init__(self, waves, *, dtype=np.float32):
-        self.dtype = np.dtype(dtype)
-        self.life = WaveLifeCycle(waves, limit_steepness=False, label=self.name)
+        super().__init__(waves, dtype=dtype)
         self._sums = WaveSums(self.dtype)
-
-    def advance(self, t: float, dt: float) -> None:
-        self.life.advance(t, dt)
 
     def surface(self, x0, z0, t: float) -> Surface:
         x0, z0 = as_points(x0, z0, self.dtype)
@@ -47,10 +42,3 @@ class SumSinus(WaveStrategy):
         return Surface(positions=np.stack([x0, H, z0], -1), normals=nrm,
                        tangents=np.stack([zero, Hz, one], -1),
                        binormals=np.stack([one, Hx, zero], -1), jacobian=one)
-
-    @property
-    def max_amp(self) -> float:
-        return float(np.sum(self.life.amplitude))
-
-    def wave_set(self) -> WaveSet:
-        return self.life.wave_set()
