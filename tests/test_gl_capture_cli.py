@@ -9,8 +9,6 @@ import sys
 import numpy as np
 import pytest
 
-from realtime.errors import GLContextError
-
 CLI = "import sys; from ocean_ref.cli import main; sys.argv[0] = 'ocean-ref'; main()"
 
 
@@ -20,13 +18,8 @@ def run(*args, cwd):
 
 
 @pytest.fixture(scope="module")
-def gl():
-    from realtime.capture import shared_renderer
-
-    try:
-        return shared_renderer()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
+def gl(shared_gl):
+    return shared_gl
 
 
 @pytest.mark.gl

@@ -11,27 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from realtime.errors import GLContextError
 from realtime.waves.base import WaveSet
 
 pytestmark = pytest.mark.gl
 
 N = 64
 VARYINGS = ("vPositionW", "vNormal", "vTangent", "vBinormal", "vJacobian")
-
-
-@pytest.fixture(scope="module")
-def renderer():
-    from realtime.gl import Renderer, headless_context
-
-    try:
-        ctx = headless_context()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
-    r = Renderer(ctx)
-    yield r
-    r.release()
-    ctx.release()
 
 
 def rest_grid(extent=120.0, centre=(-20.0, 35.0)):

@@ -10,20 +10,14 @@ import warnings
 
 import pytest
 
-from realtime.errors import GLContextError
 from tests import regen_realtime as golden
 
 pytestmark = pytest.mark.gl
 
 
 @pytest.fixture(scope="module")
-def gl():
-    from realtime.capture import shared_renderer
-
-    try:
-        return shared_renderer()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
+def gl(shared_gl):
+    return shared_gl
 
 
 @pytest.mark.parametrize("scene_file", golden.scene_files(), ids=lambda p: p.stem)

@@ -10,7 +10,7 @@ import textwrap
 
 import pytest
 
-from realtime.errors import GLContextError, ShaderError
+from realtime.errors import ShaderError
 from realtime.gl.program import expand
 
 VS = """#version 330 core
@@ -54,15 +54,8 @@ def test_missing_include_and_missing_version(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def ctx():
-    from realtime.gl import headless_context
-
-    try:
-        c = headless_context()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
-    yield c
-    c.release()
+def ctx(gl_ctx):
+    return gl_ctx
 
 
 @pytest.mark.gl

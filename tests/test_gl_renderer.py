@@ -10,26 +10,11 @@ import numpy as np
 import pytest
 
 from realtime.envmap import smooth_env
-from realtime.errors import GLContextError
 from realtime.scene import scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.gl
-
-
-@pytest.fixture(scope="module")
-def renderer():
-    from realtime.gl import Renderer, headless_context
-
-    try:
-        ctx = headless_context()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
-    r = Renderer(ctx)
-    yield r
-    r.release()
-    ctx.release()
 
 
 def frames():

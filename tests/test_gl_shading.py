@@ -13,26 +13,11 @@ import pytest
 
 from realtime.camera import CameraState
 from realtime.envmap import EnvMap, constant_env, smooth_env
-from realtime.errors import GLContextError
 from realtime.scene import scene_from_dict
 
 pytestmark = pytest.mark.gl
 
 W, H = 160, 90
-
-
-@pytest.fixture(scope="module")
-def renderer():
-    from realtime.gl import Renderer, headless_context
-
-    try:
-        ctx = headless_context()
-    except GLContextError as e:
-        pytest.skip(f"no headless OpenGL context: {e}")
-    r = Renderer(ctx)
-    yield r
-    r.release()
-    ctx.release()
 
 
 def scene(**shading):

@@ -483,12 +483,9 @@ class Renderer:
         The water goes first with the depth test; the skybox follows at depth 1 (its vertex shader puts
         it on the far plane) with depth func <=, so it is shaded only where no water was drawn.
         """
-        self.make_current()
         mgl = self._mgl
         cam = frame.camera
-        fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
-        fbo.use()
-        self.ctx.viewport = (0, 0, cam.width, cam.height)
+        fbo = self._begin(frame, framebuffer, layers)
         self.ctx.disable(mgl.BLEND | mgl.CULL_FACE)
         fbo.depth_mask = True
         fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -520,15 +517,20 @@ class Renderer:
         self.ctx.depth_func = "<"
         self.ctx.disable(mgl.DEPTH_TEST)
 
-    def draw_trivial(self, frame, framebuffer=None, layers: bool = False) -> None:
-        """The benchmark's baseline: the same (prepared) mesh with a trivial shader, no sky, no textures."""
+    def _begin(self, frame, framebuffer, layers: bool):
+        """Make the context current; bind ``framebuffer`` (default: the cached target) at the camera size."""
         self.make_current()
-        mgl = self._mgl
         cam = frame.camera
         fbo = framebuffer if framebuffer is not None else self.target((cam.width, cam.height), layers)
         fbo.use()
         self.ctx.viewport = (0, 0, cam.width, cam.height)
-        fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        return fbo
+
+    def draw_trivial(self, frame, framebuffer=None, layers: bool = False) -> None:
+        """The benchmark's baseline: the same (prepared) mesh with a trivial shader, no sky, no textures."""
+        mgl = self._mgl
+        cam = frame.camera
+        self._begin(frame, framebuffer, layers).clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         if not self._index_count:
             return
         prog = self.program("trivial")
