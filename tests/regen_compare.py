@@ -16,8 +16,11 @@ Mitsuba variant and GL renderer), to :data:`BASELINE_RTOL`.
 After a regeneration the script prints each experiment's values and the bound they would need, so a
 changed price is seen and argued for, not silently absorbed. Only when the price changed on purpose
 (a new default, a new scene), ``--write-tolerances`` rewrites the per-scene ``[compare.<scene>.<exp>]``
-bounds of ``tolerances.toml`` from the new baselines by the file's stated rule (2x the measured value,
-never below ``[compare.default]``), each with its reason; say why in the commit::
+bounds of ``tolerances.toml`` by the file's stated rule: 2x the larger of the price measured at the
+regression size and the price measured by a compare at the scene's own defaults (camera resolution,
+default spp; that is what ``ocean-ref compare SCENE`` runs, and glints resolve differently there),
+never below ``[compare.default]``, each with its reason. The second run is stored as ``calibration``
+in the baseline file. Say why in the commit::
 
     .venv/bin/python -m tests.regen_compare --write-tolerances
 """
@@ -100,8 +103,25 @@ TOLERANCE_FILE = ROOT / "tolerances.toml"
 MARK = "# --- per-scene bounds written by `python -m tests.regen_compare --write-tolerances` ---"
 
 
+def calibrate(f: Path) -> dict:
+    """Run the full-size compare of a baseline's scene (its defaults) and store it as ``calibration``."""
+    import tempfile
+
+    from ocean_ref.experiments import run_compare
+
+    data = json.loads(f.read_text())
+    path = ROOT / "scenes" / f"{data['metadata']['scene']}.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        res = run_compare(path, out_dir=Path(tmp), experiments="all", progress=False, write_report=False)
+    data["calibration"] = {"size": list(res.metrics["size"]), "spp": res.metrics["spp"],
+                           "headline": headline(res.metrics)}
+    f.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    print(f"[{path.stem}] calibrated at {res.metrics['size']} / {res.metrics['spp']} spp")
+    return data
+
+
 def write_tolerances() -> None:
-    """Rewrite the per-scene compare bounds from the stored baselines (2x measured, floor = default)."""
+    """Rewrite the per-scene compare bounds (2x the larger price of the two runs, floor = default)."""
     import tomllib
 
     text = TOLERANCE_FILE.read_text()
@@ -109,17 +129,21 @@ def write_tolerances() -> None:
     head = text.split(MARK)[0].rstrip() + "\n\n" + MARK + "\n"
     out = []
     for f in sorted(BASELINE_DIR.glob("*.json")):
-        data = json.loads(f.read_text())
+        data = calibrate(f)
+        meta, cal = data["metadata"], data["calibration"]
         for exp, m in sorted(data["headline"].items()):
             if exp == "control":
                 continue  # the control is judged by the default bounds themselves
-            meta = data["metadata"]
+            c = cal["headline"][exp]
             w, h = meta["size"]
+            W, H = cal["size"]
             out.append(f"[compare.{meta['scene']}.{exp}]")
-            out.append(f'reason = "price of the {exp} shortcut on this view: measured MAE {m["mae"]:.3g}, '
-                       f'CIEDE2000 {m["ciede2000_mean"]:.3g} ({w}x{h}, {meta["spp"]} spp); bound 2x"')
+            small, full = f"{w}x{h} {meta['spp']} spp", f"{W}x{H} {cal['spp']} spp"
+            out.append(f'reason = "price of the {exp} shortcut on this view: MAE {m["mae"]:.3g} / '
+                       f'{c["mae"]:.3g}, CIEDE2000 {m["ciede2000_mean"]:.3g} / {c["ciede2000_mean"]:.3g} '
+                       f'({small} / {full}); bound 2x the larger"')
             for k in JUDGED:
-                out.append(f"{k} = {max(2 * m[k], default[k]):.3g}")
+                out.append(f"{k} = {max(2 * m[k], 2 * c[k], default[k]):.3g}")
     TOLERANCE_FILE.write_text(head + "\n".join(out) + "\n")
     print(f"wrote {len(out) // (2 + len(JUDGED))} per-scene bounds into {TOLERANCE_FILE}")
 
