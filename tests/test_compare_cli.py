@@ -318,3 +318,46 @@ def test_failure_while_writing_leaves_no_partial_file(images, monkeypatch):
     names = sorted(p.name for p in out.iterdir())
     assert "report.html" not in names and "metrics.json" not in names  # metrics.json comes last
     assert not [n for n in names if n.startswith(".")]  # the temporary file was removed
+
+
+def _scene_with_sky(tmp_path, sky):
+    write_exr(tmp_path / "sky.exr", {"RGB": sky})
+    p = tmp_path / "s.toml"
+    p.write_text('[camera]\neye = [0.0, 5.0, 0.0]\ntarget = [-14.0, 0.5, 22.0]\n'
+                 '[environment]\nfile = "sky.exr"\n[waves]\nstrategy = "sines"\n')
+    return p
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_scene_mode_nonfinite_sky_exit_4_one_line(tmp_path, bad):
+    sky = np.ones((16, 32, 3), np.float32)
+    sky[5, 7, 1] = bad
+    scene = _scene_with_sky(tmp_path, sky)
+    r = _run(scene, "--experiments", "control", "--size", "32x18", "--spp", "2", "--out", tmp_path / "o")
+    assert r.exit_code == 4, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("ocean-ref: error:")]
+    assert len(lines) == 1 and "sky.exr" in lines[0] and "NaN or infinite" in lines[0]
+    assert "Traceback" not in r.stderr and not (tmp_path / "o" / "metrics.json").exists()
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_scene_mode_negative_sky_pixels_are_clipped_with_a_note(tmp_path):
+    sky = np.full((16, 32, 3), 0.5, np.float32)
+    sky[3, 4] = -2.0
+    scene = _scene_with_sky(tmp_path, sky)
+    r = _run(scene, "--experiments", "control", "--size", "32x18", "--spp", "2", "--out", tmp_path / "o")
+    assert r.exit_code in (0, 1), r.stderr  # judged, not crashed
+    assert "3 negative channel values (min -2) clipped to 0" in r.stderr
+    m = json.loads((tmp_path / "o" / "metrics.json").read_text())
+    assert m["control"] and np.isfinite(m["experiments"]["control"]["comparisons"][0]["metrics"]["mae"])
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_scene_mode_one_sample_is_a_usage_error(tmp_path):
+    r = _run(ROOT / "scenes" / "calm.toml", "--spp", "1", "--out", tmp_path / "o")
+    assert r.exit_code == 2 and "at least 2 samples per pixel" in r.stderr
+    assert not (tmp_path / "o").exists()

@@ -249,8 +249,10 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     names = parse_experiments(experiments)
     wh = parse_size(size) or tuple(sc.camera.resolution)
     spp = default_spp(spp)
-    if not 1 <= spp <= 1 << 20:
-        raise UsageError(f"--spp {spp}: must lie in [1, {1 << 20}]")
+    if not 2 <= spp <= 1 << 20:
+        # the reference's noise is estimated between passes: one sample gives no variance to judge by
+        raise UsageError(f"--spp {spp}: must lie in [2, {1 << 20}] (the reference noise is estimated "
+                         "between passes, so it needs at least 2 samples per pixel)")
     t = float(sc.time.t if time is None else time)
     if not (np.isfinite(t) and t >= 0):
         raise UsageError(f"--time {t!r}: must be a finite number >= 0")
@@ -325,6 +327,7 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
         "scene": scene_key, "scene_file": sc.source, "scene_digest": sc.digest(),
         "size": list(wh), "spp": spp, "time": t, "seed": int(sc.reference.seed),
         "reference_mode": sc.reference.mode, "trustworthy": trustworthy, "control": control_line,
+        "scene_notes": list(renders.frame.notes),  # e.g. sky pixels clipped, amplitudes capped
         "within_tolerance": not violations, "violations": violations,
         "overall": {"label": overall.label, "metrics": overall.metrics, "noise_sigma": overall.noise_sigma,
                     "bands": overall.bands},

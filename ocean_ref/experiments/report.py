@@ -23,6 +23,8 @@ def build_report(metrics: dict, results, renders, g, ref, overall, overall_pair)
     w, h = metrics["size"]
     summary = (f"{metrics['control']}. Scene {metrics['scene']} at {w}x{h}, "
                f"t = {metrics['time']:g} s, physical reference {metrics['spp']} spp.")
+    if metrics.get("scene_notes"):
+        summary += " Scene notes: " + "; ".join(metrics["scene_notes"]) + "."
     head = []
     for res in results:
         e = metrics["experiments"][res.name]
