@@ -12,17 +12,8 @@ import numpy as np
 from ..camera import CameraState
 from ..envmap import EnvMap, constant_env
 from ..frame import Frame, freeze
+from ..mesh import grid_indices
 from ..waves.base import Surface, WaveSet
-
-
-def grid_indices(n: int) -> np.ndarray:
-    """(2 (n-1)^2, 3) uint32 triangles of an n x n grid (row = z, column = x), wound (a, c, b)."""
-    i = np.arange(n - 1)
-    I, J = np.meshgrid(i, i, indexing="xy")
-    a = (J * n + I).ravel()
-    b, c = a + 1, a + n
-    d = c + 1
-    return np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)]).astype(np.uint32)
 
 
 def flat_surface(x0: np.ndarray, z0: np.ndarray, t: float) -> Surface:
