@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import re
 import sys
 import time
 from pathlib import Path
@@ -13,38 +12,21 @@ import typer
 
 from realtime.scene import STRATEGIES, load_scene
 
+from ..args import parse_size
 from ..errors import UsageError
+from ..provenance import package_versions as _versions
 from . import app, guarded
+from .options import SetOption, SizeOption, TimeOption
 
-_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
-SIZE_RANGE = (8, 8192)  # the scene schema's camera.resolution bounds
 EXR_LAYERS = ("RGB", "P", "N", "foam", "fresnel", "fog", "distance", "mask")
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """'WxH' -> (W, H); raises UsageError for anything else or sizes outside [8, 8192]."""
-    m = _SIZE.match(text or "")
-    if not m:
-        raise UsageError(f"--size must look like WIDTHxHEIGHT, e.g. 640x360 (got {text!r})")
-    w, h = int(m.group(1)), int(m.group(2))
-    lo, hi = SIZE_RANGE
-    if not (lo <= w <= hi and lo <= h <= hi):
-        raise UsageError(f"--size {w}x{h} is out of range; width and height must be in [{lo}, {hi}]")
-    return w, h
+CAPTURE_PACKAGES = ("numpy", "moderngl", "glcontext", "OpenEXR")  # what determines a capture
 
 
 def package_versions() -> dict[str, str]:
     """Versions of the packages that determine a capture."""
-    import platform
-    from importlib import metadata
-
-    out = {"python": platform.python_version()}
-    for p in ("ocean-ref", "numpy", "moderngl", "glcontext", "OpenEXR"):
-        try:
-            out[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            out[p] = "not installed"
-    return out
+    return _versions(CAPTURE_PACKAGES)
 
 
 def capture_metadata(scene, frame, *, supersample: int, renderer: str, command: str) -> dict:
@@ -74,16 +56,13 @@ def capture_metadata(scene, frame, *, supersample: int, renderer: str, command: 
 def capture_cmd(
     scene: Annotated[Path, typer.Argument(help="scene file (TOML)")],
     out: Annotated[Path, typer.Option("--out", "-o", help="output EXR; the PNG preview goes beside it")],
-    time_: Annotated[float | None, typer.Option("--time", "-t", help="simulation time (s); default "
-                                                "the scene's time.t")] = None,
+    time_: TimeOption = None,
     strategy: Annotated[str | None, typer.Option("--strategy", help="wave strategy: "
                                                  + " | ".join(STRATEGIES))] = None,
-    size: Annotated[str | None, typer.Option("--size", help="image size WIDTHxHEIGHT (default: the "
-                                             "scene's camera.resolution)")] = None,
+    size: SizeOption = None,
     supersample: Annotated[int | None, typer.Option("--supersample", help="samples per pixel per axis "
                                                     "(default: the scene's shading.supersample)")] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value "
-                                                   "(repeatable)")] = None,
+    set_: SetOption = None,
     env_lookup: Annotated[str, typer.Option("--env-lookup", help="sky lookup: equirect (Mitsuba's "
                                             "mapping, as the comparison uses) | cube (the thesis' cube "
                                             "map resampled from it)")] = "equirect",
@@ -96,7 +75,7 @@ def capture_cmd(
     from realtime.gl.renderer import ENV_LOOKUPS
     from realtime.ocean import build_frame
 
-    wh = parse_size(size) if size is not None else None
+    wh = parse_size(size)
     if time_ is not None and not (math.isfinite(time_) and time_ >= 0.0):
         raise UsageError(f"--time must be a finite number of seconds >= 0 (got {time_!r})")
     overrides = list(set_ or [])

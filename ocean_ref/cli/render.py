@@ -13,6 +13,7 @@ from realtime.scene import load_scene
 
 from ..errors import UsageError
 from . import app, guarded
+from .options import SetOption, SizeOption, TimeOption
 
 VARIANT_CHOICES = ("auto", "cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 
@@ -37,14 +38,11 @@ def render_cmd(
                                             "the scene's reference.spp)")] = None,
     variant: Annotated[str, typer.Option("--variant", help="Mitsuba variant: "
                                          + " | ".join(VARIANT_CHOICES))] = "auto",
-    time_: Annotated[float | None, typer.Option("--time", "-t", help="simulation time (s); default the "
-                                                "scene's time.t")] = None,
-    size: Annotated[str | None, typer.Option("--size", help="image size WIDTHxHEIGHT (default: the "
-                                             "scene's camera.resolution)")] = None,
+    time_: TimeOption = None,
+    size: SizeOption = None,
     seed: Annotated[int | None, typer.Option("--seed", help="base sampler seed (default: the scene's "
                                              "reference.seed); pass k uses seed + k")] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value "
-                                                   "(repeatable)")] = None,
+    set_: SetOption = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
 ) -> None:
     """Render SCENE with the Mitsuba twin and write a linear EXR (layers RGB, variance, P, N, distance,
@@ -53,8 +51,8 @@ def render_cmd(
     from realtime.exr import tonemap_srgb, write_exr, write_png
     from realtime.ocean import build_frame
 
+    from ..args import parse_size
     from ..twin import MODES, Twin
-    from .capture import parse_size
 
     if mode is not None and mode not in MODES:
         raise UsageError(f"--mode {mode!r} is unknown; allowed: {' | '.join(MODES)}")
@@ -66,7 +64,7 @@ def render_cmd(
         raise UsageError(f"--seed must be >= 0 (got {seed})")
     if out.suffix.lower() != ".exr":
         raise UsageError(f"--out must name an .exr file (got {str(out)!r})")
-    wh = parse_size(size) if size is not None else None
+    wh = parse_size(size)
     sc = load_scene(scene, list(set_ or []))
     t0 = time.perf_counter()
     frame = build_frame(sc, t=time_, size=wh)

@@ -11,13 +11,14 @@ import typer
 from realtime.scene import describe_schema, load_scene
 
 from . import app, guarded
+from .options import SetOption
 
 
 @app.command("scene")
 @guarded
 def scene_cmd(
     scene: Annotated[Path, typer.Argument(help="scene file (TOML)")],
-    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value")] = None,
+    set_: SetOption = None,
 ) -> None:
     """Validate SCENE (with overrides) and print the complete scene, defaults filled in, as JSON."""
     sc = load_scene(scene, set_ or [])

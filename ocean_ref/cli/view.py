@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Annotated
 
@@ -10,21 +9,11 @@ import typer
 
 from realtime.scene import load_scene
 
-from ..errors import UsageError
+from ..args import parse_size
 from . import app, guarded
+from .options import SetOption
 
 DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "scenes" / "gerstner_perlin.toml"
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``'640x360'`` -> (640, 360); :class:`UsageError` for other text or sizes outside [8, 8192]."""
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text or "")
-    if not m:
-        raise UsageError(f"--size: expected WxH such as 640x360 (got {text!r})")
-    w, h = int(m.group(1)), int(m.group(2))
-    if not (8 <= w <= 8192 and 8 <= h <= 8192):
-        raise UsageError(f"--size: width and height must lie in [8, 8192] (got {w}x{h})")
-    return w, h
 
 
 @app.command("view")
@@ -39,7 +28,7 @@ def view_cmd(
                                              "one key per frame: '2,p,3,p,w*20,esc' (h: key names)")] = None,
     dt: Annotated[float | None, typer.Option("--dt", help="fixed clock step per frame (s) instead of the "
                                              "wall clock: frame k shows t = k dt (reproducible)")] = None,
-    set_: Annotated[list[str] | None, typer.Option("--set", help="override, section.key=value")] = None,
+    set_: SetOption = None,
 ) -> None:
     """Open the interactive viewer on SCENE (default scenes/gerstner_perlin.toml); press h for the keys.
 

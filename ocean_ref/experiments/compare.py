@@ -23,6 +23,7 @@ from realtime.exr import atomic_write_bytes, write_exr
 from realtime.scene import Scene, apply_overrides, load_scene
 
 from .. import metrics as M
+from ..args import parse_size
 from ..errors import UsageError
 from . import control, deep, foam, fog, fresnel, specular
 from .base import BASE, RESOLVED_K, Comparison, ExperimentResult, Renders, Timings
@@ -65,21 +66,6 @@ def parse_experiments(spec) -> list[str]:
     if bad:
         raise UsageError(f"unknown experiment {bad[0]!r}; allowed: all, " + ", ".join(ORDER))
     return [n for n in ORDER if n == "control" or n in names]
-
-
-def parse_size(size) -> tuple[int, int] | None:
-    """``"WxH"`` or ``(W, H)`` -> (W, H), each in [8, 8192]; None stays None."""
-    if size is None:
-        return None
-    if isinstance(size, str):
-        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", size)
-        if not m:
-            raise UsageError(f"--size {size!r}: expected WxH, e.g. 640x360")
-        size = (int(m.group(1)), int(m.group(2)))
-    w, h = (int(x) for x in size)
-    if not (8 <= w <= 8192 and 8 <= h <= 8192):
-        raise UsageError(f"--size {w}x{h}: width and height must lie in [8, 8192]")
-    return w, h
 
 
 @dataclass

@@ -60,18 +60,9 @@ class Reference:
 
 
 def _versions() -> dict:
-    import platform
-    from importlib import metadata
+    from ..provenance import package_versions
 
-    import drjit as dr
-    import mitsuba as mi
-
-    try:
-        own = metadata.version("ocean-ref")
-    except metadata.PackageNotFoundError:
-        own = "not installed"
-    return {"ocean-ref": own, "mitsuba": mi.__version__, "drjit": dr.__version__, "numpy": np.__version__,
-            "python": platform.python_version()}
+    return package_versions(("mitsuba", "drjit", "numpy"))
 
 
 def pass_plan(spp: int, passes: int | None = None) -> list[int]:
