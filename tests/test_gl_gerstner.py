@@ -104,10 +104,9 @@ def test_zero_waves_is_the_flat_sea(renderer):
 
 
 def _gp_strategy(scene_waves):
-    waves = pytest.importorskip("realtime.waves")
-    if "gerstner_perlin" not in getattr(waves, "STRATEGIES", {}):
-        pytest.skip("realtime.waves has no gerstner_perlin strategy yet")
-    return waves.make_strategy("gerstner_perlin", scene_waves)
+    from realtime.waves import make_strategy
+
+    return make_strategy("gerstner_perlin", scene_waves)
 
 
 @pytest.mark.parametrize("scene_file", ["gerstner_perlin.toml", "storm.toml"])
@@ -142,12 +141,8 @@ def test_gpu_displaced_image_equals_the_general_pair_fed_the_numpy_twin(renderer
     # wave silhouettes may see another triangle (a 1e-5 shift of a crest), hence p99 and mean.
     import dataclasses
 
-    from realtime.scene import load_scene
-
-    waves = pytest.importorskip("realtime.waves")
-    if "gerstner_perlin" not in waves.STRATEGIES:
-        pytest.skip("realtime.waves has no gerstner_perlin strategy yet")
     from realtime.ocean import build_frame
+    from realtime.scene import load_scene
 
     sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml", ["shading.bumpyness=0.0"])
     f = build_frame(sc, t=t, size=(160, 90))

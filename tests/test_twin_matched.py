@@ -147,19 +147,12 @@ def _silhouette_band(mask: np.ndarray) -> np.ndarray:
 @pytest.mark.gl
 @pytest.mark.parametrize("name", SCENES)
 def test_matched_agrees_with_realtime_exact_mode(name):
-    from realtime.errors import SceneError
+    from realtime.capture import capture
+    from realtime.ocean import build_frame
     from realtime.scene import load_scene
 
     sc = load_scene(ROOT / "scenes" / f"{name}.toml", ['shading.fresnel="exact"'])
-    try:
-        from realtime.ocean import build_frame
-
-        fr = build_frame(sc, size=(160, 90))
-    except SceneError as e:
-        if "unknown wave strategy" in str(e):
-            pytest.skip(f"strategy {sc.waves.strategy} is not registered yet: {e}")
-        raise
-    from realtime.capture import capture
+    fr = build_frame(sc, size=(160, 90))
 
     gl = capture(fr)
     ref = render_reference(fr, "matched", progress=False)
@@ -169,10 +162,9 @@ def test_matched_agrees_with_realtime_exact_mode(name):
     d = np.abs(gl.rgb.astype(np.float64) - ref.rgb)
     assert d.mean() <= 1e-3
     both = m_gl & m_mi
-    if not uses_bump_map(fr):
-        # beyond the mean: 99 % of the water pixels agree to 1e-4 (the rest are internal wave
-        # silhouettes and the steep Phong glint, where a last-bit difference in the hit moves the value).
-        # Not with the GerstnerPerlin normal map: llvmpipe's texture() loses precision with large texture
-        # coordinates (shifting uv_offset by 31 whole tiles moves GL's N by 1e-2, ours by 2e-4), and the
-        # sun in the reflection amplifies that; measured there: mean 6e-4, p99 2.7e-3.
-        assert np.percentile(d.max(-1)[both], 99) <= 1e-4
+    # beyond the mean: 99 % of the water pixels agree to 1e-4 (the rest are internal wave silhouettes and
+    # the steep Phong glint, where a last-bit difference in the hit moves the value). With the
+    # GerstnerPerlin normal map 1e-3: float32 texture coordinates (GL) against float64 (here) tilt the bump
+    # normal by ~1e-4, and pixels reflecting the sun of the map (2e4) amplify that; measured p99 3.9e-4.
+    p99 = np.percentile(d.max(-1)[both], 99)
+    assert p99 <= (1e-3 if uses_bump_map(fr) else 1e-4), p99
