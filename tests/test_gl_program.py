@@ -100,6 +100,44 @@ def test_the_shipped_shaders_compile(ctx):
     r.release()
 
 
+@pytest.mark.gl
+def test_every_fidelity_configuration_is_its_own_program(ctx):
+    # the switches are compiled in (FRESNEL_MODEL ...): each of the 3 x 3 x 2 x 2 configurations links
+    # for both water pairs, is cached, and a compiled-out model leaves its inputs inactive
+    import itertools
+
+    from realtime.gl import Renderer
+    from realtime.gl.renderer import FOAM_MODES, FOG_MODES, FRESNEL_MODES, SPECULAR_MODES
+
+    r = Renderer(ctx)
+    seen = set()
+    for fr, fo, fg, sp in itertools.product(FRESNEL_MODES, FOAM_MODES, FOG_MODES, SPECULAR_MODES):
+        sw = {"fresnel": fr, "foam": fo, "fog": fg, "specular": sp}
+        for name, waves in (("water", 0), ("water_gp", 8)):
+            p = r.program(name, wave_count=waves, switches=sw)
+            assert p is r.program(name, wave_count=waves, switches=dict(sw))
+            seen.add(id(p))
+            assert ("eta" in p) == (fr != "power")
+            assert ("fogColour" in p) == (fg == "exp2")
+            assert ("shininess" in p) == (sp == "phong")
+        g = r.program("water", switches=sw)
+        assert ("inJacobian" in g) == (fo == "folding") and ("inFoamHeuristic" in g) == (fo == "heuristic")
+    assert len(seen) == 2 * 36
+    assert r.program("water") is r.program("water", switches={"fresnel": "power"})  # scene defaults
+    r.release()
+
+
+def test_fidelity_defines_name_the_bad_switch():
+    from realtime.gl.renderer import fidelity_defines
+
+    assert fidelity_defines() == {"FRESNEL_MODEL": 0, "FOAM_MODEL": 0, "FOG_MODEL": 1, "SPECULAR_MODEL": 1}
+    assert fidelity_defines({"fresnel": "exact", "foam": "off"})["FRESNEL_MODEL"] == 2
+    with pytest.raises(ValueError, match="unknown fidelity switch 'fresnell'"):
+        fidelity_defines({"fresnell": "exact"})
+    with pytest.raises(ValueError, match=r"shading.fog = 'exp' is not one of off, exp2"):
+        fidelity_defines({"fog": "exp"})
+
+
 CLI = "import sys; from ocean_ref.cli import main; sys.argv[0] = 'ocean-ref'; main()"
 
 

@@ -24,6 +24,12 @@ that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx
     hdr = r.target(frame.size, layers=False).color_attachments[0]   # texture for a tone-map pass
     r.draw(frame, framebuffer=ctx.screen) # or straight into the window (values clip at 1 there)
 
+The mesh goes to GL in its own order and layout (:mod:`realtime.gl.vertex_order`): vertex buffers in
+rows padded to ``vertex_stride(cols)`` and the triangles quad by quad, near rows first, for the vertex
+cache of Mesa's draw module; the mesh is the Frame's, only depth ties at the horizon can change.
+The fidelity switches are compiled into the water programs (one program per configuration, see
+:meth:`Renderer.program`); everything else the shaders read is a uniform.
+
 ``layers=False`` skips the P/N/factor attachments (cheaper; the default ``layers=True`` target has all
 four, as captures need). ``draw`` binds the framebuffer it draws into and sets the viewport to the
 frame's camera size (match the camera size to the window, or blit); the caller owns a framebuffer it
@@ -61,6 +67,7 @@ import numpy as np
 from ..errors import OceanError
 from .context import gl_flush
 from .program import build_program
+from .vertex_order import RowPadder, gl_indices
 
 # Fidelity switches -> the integers the shaders compare against (passed as #defines, never literals).
 FRESNEL_MODES = {"power": 0, "schlick": 1, "exact": 2}
@@ -75,7 +82,8 @@ SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) st
 # rasterises and shades one batch on its threads while the application thread runs the vertex shader
 # and bins the next (one draw call is binned whole before any pixel is shaded). The triangles keep
 # their order and the depth test sees them as before, so the image is bit-identical (tested); 8 was the
-# fastest of 1-32 at 1280x720 (draw 67 -> 57 ms, best of 14); on a GPU the flushes cost next to nothing.
+# fastest of 1-32 at 1280x720 (draw 67 -> 57 ms, best of 14; re-checked after the vertex_order change:
+# 8-16 tie, 1 is 15 % slower); on a GPU the flushes cost next to nothing.
 WATER_BATCHES = 8
 
 DEFINES = {
@@ -86,6 +94,28 @@ DEFINES = {
     **{f"FOG_{k.upper()}": v for k, v in FOG_MODES.items()},
     **{f"SPECULAR_{k.upper()}": v for k, v in SPECULAR_MODES.items()},
 }
+
+# The fidelity switches as compile-time defines: scene key -> (define, the mode table).
+SWITCHES = {"fresnel": ("FRESNEL_MODEL", FRESNEL_MODES), "foam": ("FOAM_MODEL", FOAM_MODES),
+            "fog": ("FOG_MODEL", FOG_MODES), "specular": ("SPECULAR_MODEL", SPECULAR_MODES)}
+
+
+def fidelity_defines(switches: dict[str, str] | None = None) -> dict[str, int]:
+    """``{"FRESNEL_MODEL": 0, ...}`` for the given switches; missing ones take the scene defaults."""
+    from ..scene import SCHEMA
+
+    sw = dict(switches or {})
+    unknown = set(sw) - set(SWITCHES)
+    if unknown:
+        raise ValueError(f"unknown fidelity switch {sorted(unknown)[0]!r}; known: {', '.join(SWITCHES)}")
+    out = {}
+    for key, (define, modes) in SWITCHES.items():
+        mode = sw.get(key, SCHEMA["shading"][key].default)
+        if mode not in modes:
+            raise ValueError(f"shading.{key} = {mode!r} is not one of {', '.join(modes)}")
+        out[define] = modes[mode]
+    return out
+
 
 # layer name -> (attachment, channels)
 LAYOUT: dict[str, tuple[int, slice]] = {
@@ -190,7 +220,8 @@ class Renderer:
         self._tex: dict[str, tuple[object, object]] = {}  # slot -> (key array kept alive, texture)
         self._bufs: dict[str, object] = {}
         self._vaos: dict[str, object] = {}
-        self._src: dict[str, np.ndarray] = {}  # host arrays behind the grid buffers (idx, guv)
+        self._src: dict[str, tuple] = {}  # (Frame array, grid shape) behind the grid buffers (idx, guv)
+        self._pad = RowPadder()  # reused host arrays of the row-padded vertex buffers
         self._trivial_key: tuple | None = None
         self.water_batches = WATER_BATCHES
         self._staging: dict[str, np.ndarray] = {}  # host buffers of read(), reused between frames
@@ -210,25 +241,33 @@ class Renderer:
         self.ctx.__enter__()
 
     # ------------------------------------------------------------------------------------------------
-    def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0):
+    def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0,
+                switches: dict[str, str] | None = None):
         """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``).
 
         ``wave_count`` is the GerstnerPerlin loop length, compiled in as ``WAVE_COUNT`` (one program per
-        count; the life cycle keeps the count, so this compiles once per scene).
+        count; the life cycle keeps the count, so this compiles once per scene). ``switches`` are the
+        fidelity switches (``{"fresnel": "exact", ...}``, missing ones at the scene defaults), compiled in
+        as ``FRESNEL_MODEL``, ``FOAM_MODEL``, ``FOG_MODEL`` and ``SPECULAR_MODEL``: one program per
+        configuration, built the first time it is drawn (llvmpipe executes both sides of a branch on a
+        uniform int; compiling the unused models out took ~4 % off the GerstnerPerlin draw).
         """
         self.make_current()
-        key = (name, tuple(varyings), int(wave_count))
+        sw = fidelity_defines(switches)
+        key = (name, tuple(varyings), int(wave_count), tuple(sorted(sw.items())))
         if key not in self._programs:
             fs = None if varyings else f"{name}_fs.glsl"
-            defines = {**self._defines, "WAVE_COUNT": int(wave_count)}
+            defines = {**self._defines, "WAVE_COUNT": int(wave_count), **sw}
             self._programs[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=defines,
                                                 varyings=varyings, search=self.shader_dir)
         return self._programs[key]
 
     def _water_program(self, frame):
+        sh = frame.shading
+        sw = {"fresnel": sh.fresnel, "foam": sh.foam, "fog": sh.fog, "specular": sh.specular}
         if self._mode == "gp":
-            return self.program("water_gp", wave_count=len(frame.waves))
-        return self.program("water")
+            return self.program("water_gp", wave_count=len(frame.waves), switches=sw)
+        return self.program("water", switches=sw)
 
     def target(self, size: tuple[int, int], layers: bool = True):
         """The cached float framebuffer of ``size`` (W, H) with a depth buffer: four RGBA32F attachments
@@ -360,21 +399,28 @@ class Renderer:
         if gp:
             self._texture("normal", frame.normal_map, repeat_y=True)
         realloc = False
-        # indices and grid UVs depend only on the grid: re-upload only when their content changes
-        for slot, arr, dtype in (("idx", frame.indices, np.uint32), ("guv", frame.grid_uvs, np.float32)):
+        # vertex buffers in rows of vertex_stride(cols) and the triangles in draw order (vertex_order.py:
+        # llvmpipe's vertex cache); indices and grid UVs depend only on the grid: re-uploaded only when
+        # their content (or the grid's shape) changes
+        shape, pad = (int(frame.grid_shape[0]), int(frame.grid_shape[1])), self._pad
+        for slot, arr in (("idx", frame.indices), ("guv", frame.grid_uvs)):
             src = self._src.get(slot)
-            if src is arr:
+            if src is not None and src[0] is arr and src[1] == shape:
                 continue
-            if src is None or src.shape != arr.shape or not np.array_equal(src, arr):
-                realloc |= self._buffer(slot, arr, dtype)
-            self._src[slot] = arr
+            if (src is None or src[1] != shape or src[0].shape != arr.shape
+                    or not np.array_equal(src[0], arr)):
+                if slot == "idx":
+                    realloc |= self._buffer(slot, gl_indices(arr, shape), np.uint32)
+                else:
+                    realloc |= self._buffer(slot, pad(slot, arr, shape))
+            self._src[slot] = (arr, shape)
         if gp:
-            realloc |= self._buffer("rest", frame.rest_positions)
+            realloc |= self._buffer("rest", pad("rest", frame.rest_positions, shape))
         else:
-            realloc |= self._buffer("pos", frame.positions)
-            realloc |= self._buffer("nrm", frame.normals)
-            realloc |= self._buffer("fh", frame.foam_heuristic)
-            realloc |= self._buffer("jac", frame.jacobian)
+            realloc |= self._buffer("pos", pad("pos", frame.positions, shape))
+            realloc |= self._buffer("nrm", pad("nrm", frame.normals, shape))
+            realloc |= self._buffer("fh", pad("fh", frame.foam_heuristic, shape))
+            realloc |= self._buffer("jac", pad("jac", frame.jacobian, shape))
         self._mode = mode
         prog = self._water_program(frame)
         if realloc or mode not in self._vaos or self._vao_program.get(mode) is not prog:
@@ -394,6 +440,8 @@ class Renderer:
             content = [(b["pos"], "3f", "inPosition"), (b["nrm"], "3f", "inNormal"),
                        (b["guv"], "2f", "inGridUV"), (b["fh"], "1f", "inFoamHeuristic"),
                        (b["jac"], "1f", "inJacobian")]
+        # a foam model compiled out leaves its input unused (inactive): bind only what the program reads
+        content = [c for c in content if c[2] in program]
         return self.ctx.vertex_array(program, content, index_buffer=b["idx"], index_element_size=4)
 
     # ------------------------------------------------------------------------------------------------
@@ -407,19 +455,15 @@ class Renderer:
         _set(prog, "texCoordMulti", tuple(map(float, frame.tex_coord_multi)))
         _set(prog, "uvOffset", tuple(map(float, frame.uv_offset)))
         _set(prog, "fogDensity", float(sh.fog_density))
-        _set(prog, "foamModel", FOAM_MODES[sh.foam])
         _set(prog, "foamThreshold", float(sh.foam_threshold))
         _set(prog, "deepColour", tuple(map(float, water.deep_colour)))
-        _set(prog, "fresnelModel", FRESNEL_MODES[sh.fresnel])
         _set(prog, "fresnelPower", float(sh.fresnel_power))
         _set(prog, "eta", float(water.ior))
-        _set(prog, "specularModel", SPECULAR_MODES[sh.specular])
         _set(prog, "ks", float(sh.ks))
         _set(prog, "lightColour", tuple(map(float, frame.light_colour)))
         _set(prog, "shininess", float(sh.shininess))
         d = frame.sun_direction
         _set(prog, "sunDirection", tuple(map(float, d / np.linalg.norm(d))))
-        _set(prog, "fogModel", FOG_MODES[sh.fog])
         _set(prog, "fogColour", tuple(map(float, sh.fog_colour)))
         self._env_uniforms(prog, frame)
         _set(prog, "foamTex", 1)
@@ -613,6 +657,7 @@ class Renderer:
         self._sky_vao.release()
         self._sky_vbo.release()
         self._vaos, self._bufs, self._tex, self._targets, self._programs, self._src = {}, {}, {}, {}, {}, {}
+        self._pad = RowPadder()
         self._vao_program, self._trivial_key, self._staging = {}, None, {}
 
 

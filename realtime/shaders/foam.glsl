@@ -2,11 +2,15 @@
 //   FOAM_HEURISTIC dot((0, 1, 0), N_vertex)           the thesis: tilted flanks get foam
 //   FOAM_FOLDING   clamp(J / foamThreshold, 0, 1)      J = det of the horizontal displacement map
 //   FOAM_OFF       1
-uniform int foamModel;
+// FOAM_MODEL is compiled in (one program per fidelity configuration).
 uniform float foamThreshold;
 
 float foam_factor(float heuristic, float jacobian) {
-    if (foamModel == FOAM_HEURISTIC) return heuristic;
-    if (foamModel == FOAM_FOLDING) return clamp(jacobian / foamThreshold, 0.0, 1.0);
+#if FOAM_MODEL == FOAM_HEURISTIC
+    return heuristic;
+#elif FOAM_MODEL == FOAM_FOLDING
+    return clamp(jacobian / foamThreshold, 0.0, 1.0);
+#else
     return 1.0;
+#endif
 }

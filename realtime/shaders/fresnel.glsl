@@ -2,8 +2,8 @@
 //   FRESNEL_POWER   clamp(1 - cos, 0, 1)^p              the thesis' pow(1 + dot(I, N), fresnelPower)
 //   FRESNEL_SCHLICK F0 + (1 - F0)(1 - cos)^5, F0 = ((eta - 1)/(eta + 1))^2   (Schlick 1994)
 //   FRESNEL_EXACT   unpolarised dielectric reflectance, eta = n_water / n_air (Born & Wolf; pbrt 4e §9.3)
-// cos = max(-dot(I, N), 0) is the cosine of the angle of incidence theta_i.
-uniform int fresnelModel;
+// cos = max(-dot(I, N), 0) is the cosine of the angle of incidence theta_i. FRESNEL_MODEL is compiled in
+// (Renderer.program: one program per fidelity configuration), so only the chosen model is evaluated.
 uniform float fresnelPower;
 uniform float eta;
 
@@ -18,15 +18,15 @@ float fresnel_exact(float cos_i, float n) {
 
 float fresnel_factor(float cos_i) {
     float m = clamp(1.0 - cos_i, 0.0, 1.0);
-    if (fresnelModel == FRESNEL_POWER) {
-        // pow(0, 0) is undefined in GLSL; the contract's p = 0 means F = 1 everywhere
-        return fresnelPower == 0.0 ? 1.0 : pow(m, fresnelPower);
-    }
-    if (fresnelModel == FRESNEL_SCHLICK) {
-        float f0 = (eta - 1.0) / (eta + 1.0);
-        f0 *= f0;
-        float m2 = m * m;
-        return f0 + (1.0 - f0) * m2 * m2 * m;
-    }
+#if FRESNEL_MODEL == FRESNEL_POWER
+    // pow(0, 0) is undefined in GLSL; the contract's p = 0 means F = 1 everywhere
+    return fresnelPower == 0.0 ? 1.0 : pow(m, fresnelPower);
+#elif FRESNEL_MODEL == FRESNEL_SCHLICK
+    float f0 = (eta - 1.0) / (eta + 1.0);
+    f0 *= f0;
+    float m2 = m * m;
+    return f0 + (1.0 - f0) * m2 * m2 * m;
+#else
     return fresnel_exact(cos_i, eta);
+#endif
 }

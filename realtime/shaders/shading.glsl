@@ -4,7 +4,8 @@
 //   colourFoam    = mix(foam(uv), colourFresnel, foamFactor)
 //   colour        = colourFoam + ks lightColour max(dot(-I, R_l), 0)^shininess,  R_l = 2 dot(N, L) N - L
 //   colour        = mix(fogColour, colour, exp2(-|fogExponent|))
-// and writes every layer of outputs.glsl. Every constant is a uniform filled from the scene / Frame.
+// and writes every layer of outputs.glsl. Every constant is a uniform filled from the scene / Frame; the
+// fidelity switches (FRESNEL_MODEL, FOAM_MODEL, FOG_MODEL, SPECULAR_MODEL) are compiled in.
 #include "env.glsl"
 #include "fresnel.glsl"
 #include "outputs.glsl"
@@ -12,12 +13,10 @@
 uniform vec3 eyePositionW;
 uniform vec3 deepColour;        // the thesis' refractedColor
 uniform sampler2D foamTex;      // Frame.foam_texture, single channel, LINEAR, repeat
-uniform int specularModel;
 uniform float ks;
 uniform vec3 lightColour;       // Frame.light_colour = sun colour * intensity * shading.light_colour
 uniform float shininess;
 uniform vec3 sunDirection;      // unit vector towards the sun (at infinity)
-uniform int fogModel;
 uniform vec3 fogColour;
 
 void shade(vec3 P, vec3 N, vec2 uv, float foamFactor, float fogExponent) {
@@ -32,16 +31,16 @@ void shade(vec3 P, vec3 N, vec2 uv, float foamFactor, float fogExponent) {
     float foam = texture(foamTex, uv).r;
     colour = mix(vec3(foam), colour, foamFactor);
     // Phong sun glint
-    if (specularModel == SPECULAR_PHONG) {
-        vec3 Rl = 2.0 * dot(N, sunDirection) * N - sunDirection;
-        colour += ks * lightColour * pow(max(dot(-I, Rl), 0.0), shininess);
-    }
+#if SPECULAR_MODEL == SPECULAR_PHONG
+    vec3 Rl = 2.0 * dot(N, sunDirection) * N - sunDirection;
+    colour += ks * lightColour * pow(max(dot(-I, Rl), 0.0), shininess);
+#endif
     // exp2 distance fog towards a constant colour (water only; the skybox is not fogged)
     float fogFactor = 1.0;
-    if (fogModel == FOG_EXP2) {
-        fogFactor = exp2(-abs(fogExponent));
-        colour = mix(fogColour, colour, fogFactor);
-    }
+#if FOG_MODEL == FOG_EXP2
+    fogFactor = exp2(-abs(fogExponent));
+    colour = mix(fogColour, colour, fogFactor);
+#endif
     outColour = vec4(colour, 1.0);
     outPosition = vec4(P, length(P - eyePositionW));
     outNormal = vec4(N, 1.0 - foamFactor);
