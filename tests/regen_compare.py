@@ -91,6 +91,10 @@ def regenerate(names: list[str]) -> None:
                          "numpy": np.__version__},
             "headline": headline(res.metrics),
         }
+        # the full-size calibration behind the tolerance bounds is refreshed only by --write-tolerances
+        old = BASELINE_DIR / f"{path.stem}.json"
+        if old.is_file() and "calibration" in (prev := json.loads(old.read_text())):
+            data["calibration"] = prev["calibration"]
         (BASELINE_DIR / f"{path.stem}.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
         print(f"[{path.stem}] -> {BASELINE_DIR / (path.stem + '.json')}")
         for exp, m in data["headline"].items():
