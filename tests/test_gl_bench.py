@@ -33,3 +33,15 @@ def test_measure_splits_the_frame_into_its_phases():
     assert row["cpu_share"] == pytest.approx(row["cpu_ms"] / row["frame_ms"])
     assert math.isclose(row["draw_over_bare"], row["draw_ms"] / row["bare_ms"])
     assert row["size"] == "32x18" and row["mesh"] == 16 and row["visible"]
+
+
+def test_the_target_line_says_whether_the_run_met_it():
+    from ocean_ref.bench.realtime import target_line
+
+    def row(fps, share, size="1280x720", strategy="gerstner_perlin"):
+        return {"strategy": strategy, "size": size, "fps": fps, "cpu_share": share}
+
+    assert target_line([row(16.9, 0.057)]).endswith("16.9 fps, cpu 5.7 % -> met")
+    assert target_line([row(14.99, 0.05)]).endswith("-> NOT met")
+    assert target_line([row(20.0, 0.26)]).endswith("-> NOT met")  # fast but the CPU share is too high
+    assert target_line([row(30.0, 0.05, size="640x360")]).endswith("(not measured in this run)")

@@ -118,8 +118,23 @@ def main(quick: bool = False) -> dict:
         print(f"{w['strategy']:<16} {w['size']:>9} {w['cpu_cpu_ms']:7.2f} {w['upload_cpu_ms']:7.2f} "
               f"{w['draw_cpu_ms']:7.2f} {w['readback_cpu_ms']:7.2f} {w['frame_cpu_ms']:7.2f} "
               f"{w['bare_cpu_ms']:7.2f} {w['draw_cpu_ms'] / max(w['bare_cpu_ms'], 1e-9):9.2f}")
-    print("target: gerstner_perlin at 1280x720 >= 15 fps with cpu <= 25 % of the frame")
+    print(target_line(rows))
     return {"renderer": gl, "mesh": MESH, "frames": frames, "rows": rows}
+
+
+TARGET_FPS, TARGET_CPU_SHARE = 15.0, 0.25  # the issue's target for GerstnerPerlin 256^2 at 1280x720
+
+
+def target_line(rows: list[dict]) -> str:
+    """The target and, when the run measured it, whether this machine met it (median frame)."""
+    head = (f"target: gerstner_perlin at 1280x720 >= {TARGET_FPS:g} fps with cpu <= "
+            f"{100 * TARGET_CPU_SHARE:g} % of the frame")
+    row = next((w for w in rows if w["strategy"] == "gerstner_perlin" and w["size"] == "1280x720"), None)
+    if row is None:
+        return head + " (not measured in this run)"
+    met = row["fps"] >= TARGET_FPS and row["cpu_share"] <= TARGET_CPU_SHARE
+    return (f"{head}: {row['fps']:.1f} fps, cpu {100 * row['cpu_share']:.1f} % -> "
+            f"{'met' if met else 'NOT met'}")
 
 
 if __name__ == "__main__":
