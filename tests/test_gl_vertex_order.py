@@ -84,13 +84,14 @@ def test_the_vertex_cache_model_shows_the_reuse_this_order_buys():
 @pytest.mark.gl
 def test_the_reordered_mesh_draws_the_same_image_but_for_depth_ties(gl_ctx, monkeypatch):
     # the same Frame drawn in the Frame's own order (no padding) and in the GL order: identical except
-    # where two triangles meet at the same depth (far away, where the depth buffer is coarse)
+    # where two surfaces meet within one step of the 24-bit depth buffer (silhouettes, far water), where
+    # the draw order decides which one wins the depth test
     from realtime.gl import Renderer
     from realtime.ocean import build_frame
     from realtime.scene import load_scene
 
     sc = load_scene(ROOT / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=256"])
-    frame = build_frame(sc, 2.0, size=(320, 180))
+    frame = build_frame(sc, 2.0, size=(640, 360))
     r = Renderer(gl_ctx)
     new = r.render(frame, layers=True)
     r.release()
@@ -101,7 +102,8 @@ def test_the_reordered_mesh_draws_the_same_image_but_for_depth_ties(gl_ctx, monk
     r.release()
     assert np.array_equal(new.layers["mask"], old.layers["mask"])
     diff = np.abs(new.rgb - old.rgb).max(-1) > 0
-    assert diff.mean() < 1e-3, diff.sum()
-    if diff.any():  # ties only where the surface is far: beyond half the farthest water distance
-        d = old.layers["distance"]
-        assert d[diff].min() > 0.5 * d.max()
+    assert diff.mean() < 1e-4, diff.sum()  # measured: 8 of 230400 pixels
+    d_old, d_new = old.layers["distance"][diff], new.layers["distance"][diff]
+    # window depth ~ 1 - near/d: one 2^-24 step is d^2 / (near 2^24) metres at distance d
+    step = d_old.astype(np.float64) ** 2 / (frame.camera.near * 2.0**24)
+    assert (np.abs(d_new - d_old) <= 2.0 * step).all(), np.abs(d_new - d_old) / step  # measured <= 1.5

@@ -26,7 +26,7 @@ that context, e.g. the renderer's float target for a tone-mapping pass, or ``ctx
 
 The mesh goes to GL in its own order and layout (:mod:`realtime.gl.vertex_order`): vertex buffers in
 rows padded to ``vertex_stride(cols)`` and the triangles quad by quad, near rows first, for the vertex
-cache of Mesa's draw module; the mesh is the Frame's, only depth ties at the horizon can change.
+cache of Mesa's draw module; the mesh is the Frame's, only depth-buffer ties can change.
 The fidelity switches are compiled into the water programs (one program per configuration, see
 :meth:`Renderer.program`); everything else the shaders read is a uniform.
 

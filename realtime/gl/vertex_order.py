@@ -19,8 +19,9 @@ which llvmpipe runs on the application thread before any pixel is shaded:
 
 Measured with ``ocean-ref bench realtime`` (llvmpipe, 2 cores, GerstnerPerlin 256^2 at 1280x720): the
 water draw went from ~60 to ~48 ms. On a GPU the padding costs a strided copy per frame (< 0.2 ms).
-The image is the same except where two triangles meet at exactly the same depth (a handful of pixels
-at the horizon, where the depth buffer runs out of precision): the draw order decides those ties.
+The image is the same except where two surfaces meet within one step of the 24-bit depth buffer (a
+handful of pixels on silhouettes and far water, 8 of 230400 at 640x360): the draw order decides those
+ties (tested).
 """
 
 from __future__ import annotations
