@@ -117,6 +117,14 @@ def fidelity_defines(switches: dict[str, str] | None = None) -> dict[str, int]:
     return out
 
 
+# The per-frame vertex buffers of each water program: (buffer slot, Frame field, format, shader input);
+# the grid UVs ("guv", inGridUV) are uploaded only when the grid changes.
+VERTEX_INPUTS = {
+    "gp": (("rest", "rest_positions", "3f", "inRestPosition"),),
+    "general": (("pos", "positions", "3f", "inPosition"), ("nrm", "normals", "3f", "inNormal"),
+                ("fh", "foam_heuristic", "1f", "inFoamHeuristic"), ("jac", "jacobian", "1f", "inJacobian")),
+}
+
 # layer name -> (attachment, channels)
 LAYOUT: dict[str, tuple[int, slice]] = {
     "RGB": (0, slice(0, 3)),
@@ -227,7 +235,6 @@ class Renderer:
         self._staging: dict[str, np.ndarray] = {}  # host buffers of read(), reused between frames
         self._vao_program: dict[str, object] = {}  # the program each water vertex array was built for
         self._index_count = 0
-        self._vertex_count = 0
         self._mode: str | None = None  # 'general' | 'gp'
         # the skybox: ONE quad geometry (+Z face, two triangles) shared by six faces
         quad = np.array([[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, -1, 1], [1, 1, 1], [-1, 1, 1]], np.float32)
@@ -249,8 +256,8 @@ class Renderer:
         count; the life cycle keeps the count, so this compiles once per scene). ``switches`` are the
         fidelity switches (``{"fresnel": "exact", ...}``, missing ones at the scene defaults), compiled in
         as ``FRESNEL_MODEL``, ``FOAM_MODEL``, ``FOG_MODEL`` and ``SPECULAR_MODEL``: one program per
-        configuration, built the first time it is drawn (llvmpipe executes both sides of a branch on a
-        uniform int; compiling the unused models out took ~4 % off the GerstnerPerlin draw).
+        configuration, built the first time it is drawn (as uniform-int branches the unused models
+        cost ~4 % of the GerstnerPerlin draw on llvmpipe; compiled out they cost nothing).
         """
         self.make_current()
         sw = fidelity_defines(switches)
@@ -263,8 +270,7 @@ class Renderer:
         return self._programs[key]
 
     def _water_program(self, frame):
-        sh = frame.shading
-        sw = {"fresnel": sh.fresnel, "foam": sh.foam, "fog": sh.fog, "specular": sh.specular}
+        sw = {k: getattr(frame.shading, k) for k in SWITCHES}
         if self._mode == "gp":
             return self.program("water_gp", wave_count=len(frame.waves), switches=sw)
         return self.program("water", switches=sw)
@@ -354,8 +360,9 @@ class Renderer:
     def _check_frame(self, frame) -> None:
         V = int(np.prod(frame.grid_shape))
         gp = _gpu(frame)
-        need = {"rest_positions": 3, "grid_uvs": 2} if gp else {
-            "positions": 3, "normals": 3, "grid_uvs": 2, "foam_heuristic": 0, "jacobian": 0}
+        # the shapes the vertex buffers need: (V, c) for a "cf" input, (V,) for a scalar one
+        need = {"grid_uvs": 2, **{name: (int(fmt[:-1]) if fmt != "1f" else 0)
+                                  for _, name, fmt, _ in VERTEX_INPUTS["gp" if gp else "general"]}}
         for k, c in need.items():
             a = getattr(frame, k)
             shape = (V, c) if c else (V,)
@@ -414,15 +421,12 @@ class Renderer:
                 else:
                     realloc |= self._buffer(slot, pad(slot, arr, shape))
             self._src[slot] = (arr, shape)
-        if gp:
-            realloc |= self._buffer("rest", pad("rest", frame.rest_positions, shape))
-        else:
-            realloc |= self._buffer("pos", pad("pos", frame.positions, shape))
-            realloc |= self._buffer("nrm", pad("nrm", frame.normals, shape))
-            realloc |= self._buffer("fh", pad("fh", frame.foam_heuristic, shape))
-            realloc |= self._buffer("jac", pad("jac", frame.jacobian, shape))
         self._mode = mode
         prog = self._water_program(frame)
+        # the per-frame vertex buffers this program reads (a foam model compiled out reads no foam input)
+        for slot, name, _, attr in VERTEX_INPUTS[mode]:
+            if attr in prog:
+                realloc |= self._buffer(slot, pad(slot, getattr(frame, name), shape))
         if realloc or mode not in self._vaos or self._vao_program.get(mode) is not prog:
             old = self._vaos.pop(mode, None)
             if old is not None:
@@ -430,18 +434,12 @@ class Renderer:
             self._vaos[mode] = self._water_vao(mode, prog)
             self._vao_program[mode] = prog
         self._index_count = frame.indices.size
-        self._vertex_count = int(np.prod(frame.grid_shape))
 
     def _water_vao(self, mode: str, program):
         b = self._bufs
-        if mode == "gp":
-            content = [(b["rest"], "3f", "inRestPosition"), (b["guv"], "2f", "inGridUV")]
-        else:
-            content = [(b["pos"], "3f", "inPosition"), (b["nrm"], "3f", "inNormal"),
-                       (b["guv"], "2f", "inGridUV"), (b["fh"], "1f", "inFoamHeuristic"),
-                       (b["jac"], "1f", "inJacobian")]
-        # a foam model compiled out leaves its input unused (inactive): bind only what the program reads
-        content = [c for c in content if c[2] in program]
+        inputs = VERTEX_INPUTS[mode] + (("guv", "grid_uvs", "2f", "inGridUV"),)
+        # only what the program reads: a model compiled out leaves its inputs inactive (foam off: the UVs)
+        content = [(b[slot], fmt, attr) for slot, _, fmt, attr in inputs if attr in program]
         return self.ctx.vertex_array(program, content, index_buffer=b["idx"], index_element_size=4)
 
     # ------------------------------------------------------------------------------------------------
