@@ -150,17 +150,19 @@ class Renders:
             self._twin = Twin(self.variant, sampler=self.sampler)
         return self._twin
 
-    def reference(self, mode: str, **values):
+    def reference(self, mode: str, *, clear_water: bool = False, **values):
         """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: passes).
 
         A physical render has exactly :attr:`passes` passes (``Reference.pass_means`` and
         ``pass_counts``); pass ``k`` of every configuration is drawn with the same sampler seed
         (common random numbers), so the variance of a *difference* of two renders is estimated from
         the paired passes (:func:`paired_variance`), which includes their covariance, instead of
-        summing two variances as if the renders were independent.
+        summing two variances as if the renders were independent. ``clear_water`` (physical, deep
+        model emitter): rendered through a clear water medium so that it pairs with a medium render
+        (:meth:`ocean_ref.twin.render.Twin.render`).
         """
         values = self._normal(values)
-        k = (mode, *_key(values))
+        k = (mode, *_key(values)) + ((("clear_water", True),) if clear_water else ())
         what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
         if mode == "matched":
             if k not in self._ref:
@@ -182,7 +184,7 @@ class Renders:
                 m = sum(1 for c in counts if c == n)
                 r = self._twin_().render(self.frame_with(values), mode="physical", spp=n * m, passes=m,
                                          seed=self.seed, progress=False, keep_passes=True,
-                                         first_pass=k0)
+                                         first_pass=k0, clear_water=clear_water)
                 have = r if have is None else _with_passes(have, (*have.pass_means, *r.pass_means),
                                                             (*have.pass_counts, *r.pass_counts))
                 k0 += m

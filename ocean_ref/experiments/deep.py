@@ -21,7 +21,8 @@ from .registry import Experiment, register
 
 
 def run(r: Renders) -> ExperimentResult:
-    emit = r.reference("physical", **with_base(reference__deep_model="emitter"))
+    # through clear water by volpath like the medium render: the paths part only under the surface
+    emit = r.reference("physical", clear_water=True, **with_base(reference__deep_model="emitter"))
     med = r.reference("physical", **with_base(reference__deep_model="medium"))
     matched = r.reference("matched", **BASE)
     g = r.realtime(**BASE)

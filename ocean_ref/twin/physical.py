@@ -65,6 +65,11 @@ EMITTER_GAP = 0.05  # m between the lowest trough and the deep-water emitter
 # m from the eye to the sun sphere: parallax across a 1 km scene 1e-4 rad (0.006 deg), and float32
 # positions (1 m apart there) still place it to 1e-7 rad
 SUN_DISTANCE = 1.0e7
+# Extinction (per m) of the *clear* water body that pairs an emitter render with a medium render:
+# exp(-1e-12 d) = 1 - 1e-9 at 1 km, 1 in float32 over any scene, while volpath still draws a free-flight
+# distance in the water as it does in the medium render, so pass k of both consumes the same random
+# numbers (common random numbers; the fog experiment's CLEAR_DENSITY does the same for the fog)
+CLEAR_WATER_SIGMA_T = 1e-12
 
 
 def phong_to_beckmann_alpha(shininess: float) -> float:
@@ -202,9 +207,13 @@ class PhysicalScene:
     both the rendered scene and ``ocean-ref export``; ``build=False`` only describes it.
     """
 
-    def __init__(self, mi, frame, build: bool = True, sampler: str = "independent"):
+    def __init__(self, mi, frame, build: bool = True, sampler: str = "independent",
+                 clear_water: bool = False):
         self.mi = mi
         self.sampler = sampler  # a Mitsuba sampler plugin (``ocean-ref bench compare`` measures others)
+        # with deep_model = emitter: fill the water with a clear medium (CLEAR_WATER_SIGMA_T), so that
+        # the render pairs with a medium render by common random numbers (the deep experiment)
+        self.clear_water = bool(clear_water)
         foam_bsdf.register(mi)
         if build:
             self._build(frame)
@@ -299,6 +308,7 @@ class PhysicalScene:
         E = np.asarray(frame.camera.eye, np.float64)
         self.fog = sh.fog == "exp2" and sh.fog_density > 0.0
         self.medium_deep = ref.deep_model == "medium"
+        clear = self.clear_water and not self.medium_deep
         # media shared by several objects are declared once at the top level and referenced
         d = {"type": "scene"}
         props = {"bsdf": self._water_bsdf(frame)}
@@ -314,6 +324,10 @@ class PhysicalScene:
             alb = np.where(t > 0, s / np.where(t > 0, t, 1.0), 0.0)
             d["water_body"] = {"type": "homogeneous", "sigma_t": {"type": "rgb", "value": list(t)},
                                "albedo": {"type": "rgb", "value": list(alb)}, "phase": {"type": "rayleigh"}}
+            props["interior"] = shared("water_body")
+        elif clear:
+            # no absorption, no scattering to float32 precision: the emitter render as it is, by volpath
+            d["water_body"] = {"type": "homogeneous", "sigma_t": CLEAR_WATER_SIGMA_T, "albedo": 0.0}
             props["interior"] = shared("water_body")
         attrs = {"vertex_foam": foam_vertex_weight(frame)} if sh.foam != "off" else {}
         d["ocean"] = MeshData(frame.positions, frame.indices, frame.normals, frame.uvs, attrs, props)
@@ -332,6 +346,8 @@ class PhysicalScene:
             C = np.asarray(water.deep_colour, np.float64) * relative_eta(frame) ** 2
             fl = {"bsdf": {"type": "diffuse", "reflectance": 0.0},
                   "emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(C)}}}
+            if clear:
+                fl["exterior"] = shared("water_body")
         d["floor"] = MeshData(self._floor_positions(frame, self.floor_y), frame.indices, props=fl)
         sampler = {"type": self.sampler, "sample_count": 1}
         if self.fog:
@@ -341,7 +357,7 @@ class PhysicalScene:
             d["fogball"] = {"type": "sphere", "center": list(E), "radius": r, "bsdf": {"type": "null"},
                             "interior": shared("fog")}
         d["sensor"] = self._sensor(frame, sampler=sampler, medium=shared("fog") if self.fog else None)
-        media = self.fog or self.medium_deep
+        media = self.fog or self.medium_deep or clear
         d["integrator"] = {"type": "volpath" if media else "path", "max_depth": int(ref.max_depth)}
         return d
 

@@ -163,13 +163,16 @@ class Twin:
 
     def render(self, frame, mode: str | None = None, spp: int | None = None, seed: int | None = None,
                progress: bool = True, passes: int | None = None, keep_passes: bool = False,
-               first_pass: int = 0) -> Reference:
+               first_pass: int = 0, clear_water: bool = False) -> Reference:
         """Render ``frame``; ``mode``/``spp``/``seed`` default to ``frame.scene.reference``.
 
         ``keep_passes`` keeps the per-pass means (pass k drawn with ``pass_seed(seed, k)``), e.g. for
         paired comparisons of two configurations rendered with common random numbers.
         ``first_pass``: the number of the first pass (more passes of an earlier render continue its
         sequence: ``first_pass`` = the passes it has).
+        ``clear_water``: with ``deep_model = 'emitter'``, render through a clear water medium by
+        ``volpath`` (same expectation; pairs with a ``medium`` render by common random numbers, see
+        :data:`~ocean_ref.twin.physical.CLEAR_WATER_SIGMA_T`).
         """
         ref = frame.scene.reference
         mode = ref.mode if mode is None else mode
@@ -195,8 +198,8 @@ class Twin:
         else:
             plan = pass_plan(spp, passes)
             t2 = time.perf_counter()
-            if self.physical is None:
-                self.physical = PhysicalScene(self.mi, frame, sampler=self.sampler)
+            if self.physical is None or self.physical.clear_water != bool(clear_water):
+                self.physical = PhysicalScene(self.mi, frame, sampler=self.sampler, clear_water=clear_water)
             else:
                 reused = self.physical.update(frame)
             timings["build_s"] = time.perf_counter() - t2
