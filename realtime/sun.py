@@ -321,6 +321,23 @@ def separate_sun(env: EnvMap, sun: SkySun | None = None) -> tuple[np.ndarray, Su
     return out, em
 
 
+def sky_without_sun(scene, env: EnvMap) -> tuple[EnvMap, str]:
+    """``env`` without its sun, and a line saying what was taken out.
+
+    The scene's own disk (``sun.radiance > 0``) is not in the map, which is returned as it is; else
+    the sky's sun is separated (:func:`separate_sun`: its region set to the surrounding sky) when it
+    is separable, and a sky without a separable sun is kept whole (nothing sun-like to take out).
+    """
+    if float(scene.sun.radiance) > 0.0:
+        return env, "the scene's sun disk is not in the map"
+    found = sun_of(env)
+    if not found.separable:
+        return env, "no separable sun in the sky (" + (found.reason or ", ".join(found.flags)) + "): kept whole"
+    data, _ = separate_sun(env, found)
+    return (EnvMap(data, env.rotation, env.source, env.notes + ("sun taken out",)),
+            f"the sky's sun ({found.angular_radius:.3g} deg) taken out, its region set to the surrounding sky")
+
+
 def _rot_y(deg: float) -> np.ndarray:
     return EnvMap(np.zeros((2, 2, 3), np.float32), float(deg)).to_world
 

@@ -128,17 +128,23 @@ class Renders:
         """The Frame with other scene values (validated by the scene model)."""
         return self.frame.with_scene(self.scene.with_values(**values)) if values else self.frame
 
-    def realtime(self, **values):
-        """The real-time (GL) render with the scene's values changed by ``values`` (``section__key``)."""
+    def realtime(self, *, without_sun: bool = False, **values):
+        """The real-time (GL) render with the scene's values changed by ``values`` (``section__key``);
+        ``without_sun``: under the sky without its sun (:func:`realtime.sun.sky_without_sun`)."""
         values = self._normal(values)
-        k = _key(values)
+        k = _key(values) + ((("without_sun", True),) if without_sun else ())
         if k not in self._gl:
             from realtime.capture import capture
 
-            what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in k) or "as configured"
+            what = ", ".join(f"{a.split('__')[-1]}={b}" for a, b in k) or "as configured"
             self.say(f"real-time render {what}")
             t0 = time.perf_counter()
-            self._gl[k] = capture(self.frame_with(values), supersample=1)
+            frame = self.frame_with(values)
+            if without_sun:
+                from realtime.sun import sky_without_sun
+
+                frame = dataclasses.replace(frame, environment=sky_without_sun(frame.scene, frame.environment)[0])
+            self._gl[k] = capture(frame, supersample=1)
             self.timings.realtime += time.perf_counter() - t0
             self.timings.realtime_renders += 1
         return self._gl[k]
@@ -150,7 +156,7 @@ class Renders:
             self._twin = Twin(self.variant, sampler=self.sampler)
         return self._twin
 
-    def reference(self, mode: str, *, clear_water: bool = False, **values):
+    def reference(self, mode: str, *, clear_water: bool = False, without_sun: bool = False, **values):
         """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: passes).
 
         A physical render has exactly :attr:`passes` passes (``Reference.pass_means`` and
@@ -158,11 +164,13 @@ class Renders:
         (common random numbers), so the variance of a *difference* of two renders is estimated from
         the paired passes (:func:`paired_variance`), which includes their covariance, instead of
         summing two variances as if the renders were independent. ``clear_water`` (physical, deep
-        model emitter): rendered through a clear water medium so that it pairs with a medium render
+        model emitter): rendered through a clear water medium so that it pairs with a medium render;
+        ``without_sun`` (physical): under the sky without its sun, with no sun emitter
         (:meth:`ocean_ref.twin.render.Twin.render`).
         """
         values = self._normal(values)
-        k = (mode, *_key(values)) + ((("clear_water", True),) if clear_water else ())
+        opts = {"clear_water": bool(clear_water), "without_sun": bool(without_sun)}
+        k = (mode, *_key(values)) + tuple((o, True) for o, on in opts.items() if on)
         what = ", ".join(f"{a.split('__')[1]}={b}" for a, b in _key(values)) or "as configured"
         if mode == "matched":
             if k not in self._ref:
@@ -184,7 +192,7 @@ class Renders:
                 m = sum(1 for c in counts if c == n)
                 r = self._twin_().render(self.frame_with(values), mode="physical", spp=n * m, passes=m,
                                          seed=self.seed, progress=False, keep_passes=True,
-                                         first_pass=k0, clear_water=clear_water)
+                                         first_pass=k0, **opts)
                 have = r if have is None else _with_passes(have, (*have.pass_means, *r.pass_means),
                                                             (*have.pass_counts, *r.pass_counts))
                 k0 += m

@@ -36,6 +36,13 @@ FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho]
 # Fog density (per m) of the un-fogged side: 2^(-CLEAR_DENSITY d) = 1 - 7e-10 d/km, 1 in float32 over
 # any fog sphere below 80 km, while volpath still samples the medium as in the fogged scene
 CLEAR_DENSITY = 1e-12
+# The surface both physical sides share: the specular term in its physical form (the rough glint,
+# :mod:`.specular`'s reference) instead of the smooth base. A smooth surface mirrors the sun into
+# single-sample glints that no emitter sampling reaches; where the fog scatters a path on one side
+# only, those glints decided the noise of the difference (at 320x180 32 spp: 4 pixels held 99.8 % of
+# its variance, relative half-width of the headline 0.78). The rough lobe is reached by next-event
+# estimation through the fog on both sides, and the fog term stays the only difference.
+SURFACE = {"shading__specular": "phong"}
 
 
 def _fit_binned(L0, Lobs, d, water, given):
@@ -68,8 +75,8 @@ def run(r: Renders) -> ExperimentResult:
     c, rho = np.asarray(sh.fog_colour, np.float64), float(sh.fog_density)
     clear_values = with_base(shading__fog="exp2", shading__fog_density=CLEAR_DENSITY)
     fog_values = with_base(shading__fog="exp2")
-    clear = r.reference("physical", **clear_values)
-    fogged = r.reference("physical", **fog_values)
+    clear = r.reference("physical", **{**clear_values, **SURFACE})
+    fogged = r.reference("physical", **{**fog_values, **SURFACE})
     g = r.realtime(**fog_values)
     water = water_mask(clear, fogged, g)
     f = np.asarray(g.layers["fog"], np.float64)[..., None]  # the shader's fogFactor per pixel
@@ -128,8 +135,8 @@ def run(r: Renders) -> ExperimentResult:
                      "c (1 - f) is measured.")
     return ExperimentResult(
         name="fog", isolates="fog: exp2 toward a constant colour vs a participating medium",
-        test_label="physical twin without fog (volpath, vanishing fog medium) + the real-time exp2 fog",
-        reference_label="physical twin, homogeneous fog medium lit by sky and sun (volpath)",
+        test_label="physical twin without fog (volpath, vanishing fog medium; rough glint) + the real-time exp2 fog",
+        reference_label="physical twin, homogeneous fog medium lit by sky and sun (volpath; rough glint)",
         comparisons=comps, numbers=numbers, notes=notes, figures=figures,
         layers={"fog_factor": f[..., 0].astype(np.float32)}, distance=d)
 

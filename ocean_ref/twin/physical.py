@@ -208,12 +208,15 @@ class PhysicalScene:
     """
 
     def __init__(self, mi, frame, build: bool = True, sampler: str = "independent",
-                 clear_water: bool = False):
+                 clear_water: bool = False, without_sun: bool = False):
         self.mi = mi
         self.sampler = sampler  # a Mitsuba sampler plugin (``ocean-ref bench compare`` measures others)
         # with deep_model = emitter: fill the water with a clear medium (CLEAR_WATER_SIGMA_T), so that
         # the render pairs with a medium render by common random numbers (the deep experiment)
         self.clear_water = bool(clear_water)
+        # the sky without its sun and no sun emitter (:func:`realtime.sun.sky_without_sun`): the
+        # specular experiment's physical base, whose sun the real-time renderer supplies
+        self.without_sun = bool(without_sun)
         foam_bsdf.register(mi)
         if build:
             self._build(frame)
@@ -253,6 +256,11 @@ class PhysicalScene:
         from realtime.envmap import env_lookup
 
         env, sun = frame.environment, frame.sun
+        if self.without_sun:
+            from realtime.sun import sky_without_sun
+
+            self.sun_emitter = None
+            return {"sky": envmap_dict(self.mi, env, sky_without_sun(frame.scene, env)[0].data)}
         data, em = separated_sky(frame)
         self.sun_emitter = em
         if em is None:

@@ -163,7 +163,7 @@ class Twin:
 
     def render(self, frame, mode: str | None = None, spp: int | None = None, seed: int | None = None,
                progress: bool = True, passes: int | None = None, keep_passes: bool = False,
-               first_pass: int = 0, clear_water: bool = False) -> Reference:
+               first_pass: int = 0, clear_water: bool = False, without_sun: bool = False) -> Reference:
         """Render ``frame``; ``mode``/``spp``/``seed`` default to ``frame.scene.reference``.
 
         ``keep_passes`` keeps the per-pass means (pass k drawn with ``pass_seed(seed, k)``), e.g. for
@@ -172,7 +172,8 @@ class Twin:
         sequence: ``first_pass`` = the passes it has).
         ``clear_water``: with ``deep_model = 'emitter'``, render through a clear water medium by
         ``volpath`` (same expectation; pairs with a ``medium`` render by common random numbers, see
-        :data:`~ocean_ref.twin.physical.CLEAR_WATER_SIGMA_T`).
+        :data:`~ocean_ref.twin.physical.CLEAR_WATER_SIGMA_T`). ``without_sun``: the sky without its
+        sun and no sun emitter (:func:`realtime.sun.sky_without_sun`).
         """
         ref = frame.scene.reference
         mode = ref.mode if mode is None else mode
@@ -198,8 +199,9 @@ class Twin:
         else:
             plan = pass_plan(spp, passes)
             t2 = time.perf_counter()
-            if self.physical is None or self.physical.clear_water != bool(clear_water):
-                self.physical = PhysicalScene(self.mi, frame, sampler=self.sampler, clear_water=clear_water)
+            opts = {"clear_water": bool(clear_water), "without_sun": bool(without_sun)}
+            if self.physical is None or any(getattr(self.physical, k) != v for k, v in opts.items()):
+                self.physical = PhysicalScene(self.mi, frame, sampler=self.sampler, **opts)
             else:
                 reused = self.physical.update(frame)
             timings["build_s"] = time.perf_counter() - t2
