@@ -230,8 +230,9 @@ def test_fog_pair_is_correlated_and_unbiased():
     r = Renders(sc, SIZE, float(sc.time.t), 16, progress=False)
     res = fog.run(r)
     h = res.headline
-    clear = r.reference("physical", **with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY))
-    fogged = r.reference("physical", **with_base(shading__fog="exp2"))
+    clear = r.reference("physical", **{**with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY),
+                                       **fog.SURFACE})
+    fogged = r.reference("physical", **{**with_base(shading__fog="exp2"), **fog.SURFACE})
     w = h.mask
     paired = paired_variance(clear.pass_means, fogged.pass_means, clear.pass_counts)
     indep = (combine_passes(clear.pass_means, clear.pass_counts)[1]
@@ -241,7 +242,7 @@ def test_fog_pair_is_correlated_and_unbiased():
     assert all(c.passes is not None and c.passes.n == 16 for c in res.comparisons)
     assert res.numbers["spp"] == 16
     # the vanishing fog changes nothing but the random numbers: same mean as the path integrator
-    base = r.reference("physical", **BASE)
+    base = r.reference("physical", **{**BASE, **fog.SURFACE})
     d = (np.asarray(clear.rgb, np.float64) - np.asarray(base.rgb, np.float64))[w]
     se = np.sqrt(np.sum((np.asarray(clear.variance, np.float64) + base.variance)[w])) / d.size
     assert abs(d.mean()) < 4.0 * se
@@ -318,3 +319,40 @@ def test_compare_stages_name_no_experiment():
         hits = special.findall(inspect.getsource(module))
         assert not hits, (module.__name__, hits)
     assert special.search('if res.name == "fresnel":') and special.search("numbers['fog']")
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_specular_test_side_carries_no_mirrored_sun_samples():
+    """The specular experiment's physical base is rendered under the sky without its sun: none of its
+    samples can exceed what a smooth dielectric over the deep emitter returns from that sky (at most
+    max(sky) + C eta^2 per path, F <= 1), while the sun-lit base has samples of the sun's size (the
+    mirrored sun, reached by no emitter sampling). The real-time sun (its mirror image at the pixel
+    centres plus Phong) is added without noise, so the headline's interval is narrow."""
+    from ocean_ref.experiments import specular
+    from ocean_ref.experiments.base import BASE, Renders
+    from ocean_ref.twin.physical import relative_eta
+    from realtime.sun import sky_without_sun, sun_of
+
+    sc = load_scene(DEFAULT_SCENE)
+    r = Renders(sc, SIZE, float(sc.time.t), 16, progress=False)
+    res = specular.run(r)
+    sunless = r.reference("physical", without_sun=True, **BASE)
+    lit = r.reference("physical", **BASE)
+    w = res.headline.mask
+    sky, note = sky_without_sun(sc, r.frame.environment)
+    assert "taken out" in note
+    bound = float(np.max(sky.data)) + float(np.max(sc.water.deep_colour)) * relative_eta(r.frame) ** 2
+    n = np.asarray(sunless.pass_counts, np.float64)[:, None]
+    worst = max(float(np.max(np.asarray(m, np.float64)[w] * k)) for m, k in zip(sunless.pass_means, n))
+    assert worst <= bound * 1.001, (worst, bound)  # a pass mean times its spp bounds every sample
+    sun_L = float(np.max(sun_of(r.frame.environment).radiance))
+    assert max(float(np.max(np.asarray(m, np.float64)[w])) for m in lit.pass_means) > 0.01 * sun_L / 16
+    h = res.headline.intervals.get("rmse_unbiased") if res.headline.intervals else None
+    if h is None:
+        from ocean_ref.metrics.passes import error_intervals
+
+        p = res.headline.passes
+        h = error_intervals(p.test, res.headline.test, p.reference, p.counts, w)["rmse_unbiased"]
+    assert h.half_width < 0.2 * h.value, h  # resolved at 16 spp, 64x36
+    assert len(res.comparisons) == 2 and "alone" in res.comparisons[1].label

@@ -26,6 +26,7 @@ from realtime.sun import (
     clipping_energy,
     find_sun,
     separate_sun,
+    sun_of,
 )
 
 H, W = 256, 512
@@ -370,3 +371,27 @@ def test_cli_warns_about_a_far_hand_set_sun_and_strict_refuses_it(repo_root, tmp
     r = _cli("render", repo_root / "scenes/gerstner.toml", "--out", tmp_path / "g.exr", "--mode", "matched",
              "--size", "32x18", "--quiet", "--strict")
     assert r.exit_code == 0 and "deg off the sun" not in r.stderr, r.stderr
+
+
+def test_sky_without_sun():
+    """The sky without its sun: the separated map (its radiant power less the sun's, the sun region
+    set to the surrounding sky, no sun found any more); kept whole when the scene brings its own disk
+    or the sky has no separable sun."""
+    from realtime.sun import sky_without_sun
+
+    direction, radius, rotation = CASES[0]
+    env = EnvMap(add_sun_disk(base_sky(), direction, radius, SUN_L * (0.265 / radius) ** 2,
+                              rotation=rotation), rotation)
+    sc = scene_from_dict({})
+    out, note = sky_without_sun(sc, env)
+    assert "taken out" in note and out.rotation == env.rotation
+    sep, em = separate_sun(env)
+    np.testing.assert_allclose(radiant_power(out.data), radiant_power(env.data) - em.power, rtol=1e-5)
+    assert float(np.max(out.data)) < 0.01 * float(np.max(env.data))
+    assert not sun_of(out).found
+    own = scene_from_dict({"sun": {"radiance": 1000.0}})
+    same, note = sky_without_sun(own, env)
+    assert same is env and "not in the map" in note
+    flat = EnvMap(base_sky(), 0.0)
+    kept, note = sky_without_sun(sc, flat)
+    assert kept is flat and "kept whole" in note
