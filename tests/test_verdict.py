@@ -52,31 +52,36 @@ def test_far_apart_seeds_agree_within_their_intervals(tmp_path):
 @pytest.mark.gl
 @pytest.mark.mitsuba
 def test_headline_error_is_free_of_the_reference_noise():
-    """The deep experiment at 4 spp (seed 0) and at 4x that, 16 spp (seed 1, independent passes): the
-    noise-free error rmse_unbiased agrees within the interval of the difference, while the plain MAE
-    at 4 spp lies above the 16 spp one by more than that interval (its bias, E|d| > |e|, is shown;
-    measured 0.193 +- 0.017 against 0.163 +- 0.0098, the noise-free error 0.149 +- 0.068 and 0.156 +- 0.014;
-    at 8 against 32 spp the sun's separation leaves a bias of 0.013 within its interval, 0.015).
+    """The real-time image against the physical water medium (the deep experiment's second comparison,
+    whose test side is exact, so all the noise is the reference's) at 4 spp (seed 0) and at 4x that,
+    16 spp (seed 1, independent passes): the noise-free error rmse_unbiased agrees within the interval
+    of the difference, while the plain MAE at 4 spp lies above the 16 spp one by more than that
+    interval (its bias, E|d| > |e|, is shown). (The headline pair of deep, constant colour vs medium,
+    shares its random numbers up to the surface, and its MAE barely moves with the spp any more.)
     The sky is clipped at 20 (environment.clamp) so that the sun, which only random paths through the
-    smooth surface reach, leaves no single-sample outliers the intervals of 8 passes could miss."""
+    smooth surface reach, leaves no single-sample outliers the intervals of 4 passes could miss."""
     from ocean_ref.experiments import deep
     from ocean_ref.experiments.base import Renders
     from ocean_ref.metrics.passes import error_intervals
     from realtime.scene import load_scene
 
-    got = {}
+    got, plain = {}, {}
     for seed, spp in ((0, 4), (1, 16)):
         sc = load_scene(DEFAULT_SCENE, [f"reference.seed={seed}", "environment.clamp=20"])
         r = Renders(sc, SMALL, float(sc.time.t), spp, progress=False)
-        c = deep.run(r).headline
+        c = deep.run(r).comparisons[1]
+        assert c.passes.test is None  # the real-time side: exact
         p = c.passes
         got[spp] = error_intervals(p.test, c.test, p.reference, p.counts, c.mask)
+        dbar = np.asarray(c.test, np.float64)[c.mask] - np.asarray(c.reference, np.float64)[c.mask]
+        plain[spp] = float(np.mean(dbar ** 2))  # the plain MSE: e^2 + Var(d)
     lo, hi = got[4], got[16]
     assert lo["rmse_unbiased"].agrees_with(hi["rmse_unbiased"]), (lo["rmse_unbiased"], hi["rmse_unbiased"])
     assert lo["mae"].value - hi["mae"].value > np.hypot(lo["mae"].half_width, hi["mae"].half_width), \
         (lo["mae"], hi["mae"])
-    # the bias of the plain measure falls with the noise: MAE at 16 spp is nearer the noise-free error
-    assert abs(hi["mae"].value - hi["rmse_unbiased"].value) < abs(lo["mae"].value - lo["rmse_unbiased"].value)
+    # the bias of the plain MSE is the variance of the mean difference: about 4x smaller at 4x the spp
+    bias = {n: plain[n] - got[n]["mse_unbiased"].value for n in (4, 16)}
+    assert bias[4] > 0 and bias[16] > 0 and 2.0 < bias[4] / bias[16] < 8.0, bias
 
 
 def test_unbiased_mse_known_answer():
