@@ -19,6 +19,15 @@ what the samplers buy.
    scaled to the independent sampler's render time (sigma x sqrt(t / t_independent): noise at equal
    time), with the sampler's render time as a ratio to the independent one's.
 
+3. **The pairings, before and after** (160x90, ``--quick``: 80x45; 16 passes of 4 spp; default sky):
+   each path-traced experiment's headline pair as built now against the construction it replaced,
+   by the relative half-width of the headline (rmse_unbiased) at the same spp and at equal time
+   (x sqrt(t / t_before)), with the render time ratio. deep: the constant-colour side by ``path``
+   (before) or through clear water by ``volpath`` (after: common random numbers with the medium);
+   fog: both sides on the smooth surface (before) or on the rough glint (after); specular: the test
+   on the sun-lit smooth base plus Phong (before) or on the sunless base plus the real-time sun
+   (after).
+
 Run: ``ocean-ref bench compare`` (or ``python -m ocean_ref.bench.compare [--quick] [--spp N]``).
 """
 
@@ -78,6 +87,78 @@ def samplers(quick: bool = False) -> list[dict]:
     return rows
 
 
+def _before(r, name: str):
+    """The headline pair of experiment ``name`` as it was built before its pairing (module doc, 3)."""
+    from ..experiments import fog
+    from ..experiments.base import BASE, Comparison, Passes, paired, water_mask, with_base
+
+    if name == "deep":
+        emit = r.reference("physical", **with_base(reference__deep_model="emitter"))
+        med = r.reference("physical", **with_base(reference__deep_model="medium"))
+        return Comparison("before", emit.rgb, med.rgb, None, water_mask(emit, med), passes=paired(emit, med))
+    if name == "specular":
+        base = r.reference("physical", **BASE)
+        glint = r.reference("physical", **with_base(shading__specular="phong"))
+        phong = (np.asarray(r.realtime(**with_base(shading__specular="phong")).rgb, np.float64)
+                 - np.asarray(r.realtime(**BASE).rgb, np.float64))
+        return Comparison("before", np.asarray(base.rgb, np.float64) + phong, glint.rgb, None,
+                          water_mask(base, glint), passes=paired(base, glint, lambda b: np.asarray(b, np.float64) + phong))
+    # fog on the smooth surface
+    clear = r.reference("physical", **with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY))
+    fogged = r.reference("physical", **with_base(shading__fog="exp2"))
+    f = np.asarray(r.realtime(**with_base(shading__fog="exp2")).layers["fog"], np.float64)[..., None]
+    c = np.asarray(r.scene.shading.fog_colour, np.float64)
+    w = water_mask(clear, fogged)
+
+    def shortcut(L):
+        return np.where(w[..., None], c * (1.0 - f) + np.asarray(L, np.float64) * f, L)
+
+    return Comparison("before", shortcut(clear.rgb), fogged.rgb, None, w,
+                      passes=Passes(tuple(np.asarray(shortcut(m), np.float32) for m in clear.pass_means),
+                                    tuple(fogged.pass_means), tuple(fogged.pass_counts)))
+
+
+def pairings(quick: bool = False) -> list[dict]:
+    """Relative half-width of each noisy headline, before and after its pairing (module doc, 3)."""
+    from realtime.scene import load_scene
+
+    from ..experiments import EXPERIMENTS
+    from ..experiments.base import Renders
+    from ..metrics.passes import error_intervals
+
+    size = (80, 45) if quick else (160, 90)
+    sc = load_scene(SCENE)
+    rows = []
+    for name in NOISY:
+        out = {}
+        for when in ("before", "after"):
+            r = Renders(sc, size, float(sc.time.t), 64, progress=False)  # a fresh cache: each side's own time
+            t0 = r.timings.reference
+            c = _before(r, name) if when == "before" else EXPERIMENTS[name].run(r).headline
+            p = c.passes
+            iv = error_intervals(p.test, c.test, p.reference, p.counts, c.mask)["rmse_unbiased"]
+            out[when] = (iv, r.timings.reference - t0)
+        (b, tb), (a, ta) = out["before"], out["after"]
+        rel_b = b.half_width / b.value if b.value > 0 else float("inf")
+        rel_a = a.half_width / a.value if a.value > 0 else float("inf")
+        rows.append({"experiment": name, "before": b.to_dict(),
+                     "after": a.to_dict(),
+                     "relative_before": rel_b, "relative_after": rel_a, "time_ratio": ta / tb,
+                     "relative_after_equal_time": rel_a * float(np.sqrt(ta / tb))})
+    print(f"\npairings before -> after ({size[0]}x{size[1]}, 16 passes of 4 spp): relative half-width of the "
+          "headline rmse_unbiased")
+    print(f"{'experiment':<10} {'before':>18} {'after':>18} {'rel before':>10} {'rel after':>9} "
+          f"{'time x':>6} {'after, equal time':>17} {'gain':>7}")
+    for r_ in rows:
+        b, a = r_["before"], r_["after"]
+        gain = r_["relative_before"] / r_["relative_after_equal_time"]
+        r_["gain_equal_time"] = gain
+        print(f"{r_['experiment']:<10} {b['value']:>9.4g} ± {b['half_width']:<6.3g} {a['value']:>9.4g} ± "
+              f"{a['half_width']:<6.3g} {r_['relative_before']:10.3f} {r_['relative_after']:9.3f} "
+              f"{r_['time_ratio']:6.2f} {r_['relative_after_equal_time']:17.3f} {gain:7.1f}")
+    return rows
+
+
 def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True) -> dict:
     from ..experiments import run_compare
     from ..experiments.compare import DEFAULT_BUDGET_S, DEFAULT_TARGET, default_spp
@@ -131,6 +212,7 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
            "convergence": res.metrics["convergence"], "converged_s": conv.seconds,
            "seconds_to_resolve_more": more, "time_to_resolved_verdict_s": to_verdict,
            "target_met": to_verdict is not None and to_verdict <= TARGET_S, "experiments": rows}
+    out["pairings"] = pairings(quick)
     if with_samplers:
         out["samplers"] = samplers(quick)
     return out
