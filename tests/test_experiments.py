@@ -270,7 +270,10 @@ def test_registry_prices_every_shading_switch_once():
 @pytest.mark.mitsuba
 def test_each_experiment_switches_only_its_declared_term():
     """Every render an experiment asks for is the base shading with only its declared term (and that
-    term's own parameters, named after it: fresnel_power, fog_density) changed."""
+    term's own parameters, named after it: fresnel_power, fog_density) changed, apart from the values
+    it declares as shared by every physical render (``Experiment.shared``: then all of them have
+    them). Sampling options (``clear_water``, ``without_sun``) are keywords of the render, not scene
+    values."""
     from ocean_ref.experiments import EXPERIMENTS
     from ocean_ref.experiments.base import BASE, Renders
 
@@ -279,13 +282,13 @@ def test_each_experiment_switches_only_its_declared_term():
             super().__init__(*a, **kw)
             self.asked = []
 
-        def realtime(self, **values):
-            self.asked.append(values)
-            return super().realtime(**values)
+        def realtime(self, *, without_sun=False, **values):
+            self.asked.append(("realtime", values))
+            return super().realtime(without_sun=without_sun, **values)
 
-        def reference(self, mode, **values):
-            self.asked.append(values)
-            return super().reference(mode, **values)
+        def reference(self, mode, *, clear_water=False, without_sun=False, **values):
+            self.asked.append((mode, values))
+            return super().reference(mode, clear_water=clear_water, without_sun=without_sun, **values)
 
     sc = load_scene(DEFAULT_SCENE)
     r = Recording(sc, (32, 18), float(sc.time.t), 2, progress=False)
@@ -296,12 +299,14 @@ def test_each_experiment_switches_only_its_declared_term():
         exp.run(r)
         assert r.asked, name
         section, term = exp.switches.split(".")
-        for values in r.asked:
+        for mode, values in r.asked:
             assert set(BASE) <= set(values), (name, values)
-            changed = {k for k, v in values.items() if BASE.get(k, object()) != v}
+            if mode == "physical":
+                assert all(values.get(k) == v for k, v in exp.shared.items()), (name, values)
+            changed = {k for k, v in values.items() if BASE.get(k, object()) != v and k not in exp.shared}
             assert all(k.startswith(f"{section}__{term}") for k in changed), (name, changed)
         assert any(values.get(f"{section}__{term}") not in (None, BASE.get(f"{section}__{term}"))
-                   for values in r.asked), f"{name} never switches {exp.switches}"
+                   for _, values in r.asked), f"{name} never switches {exp.switches}"
 
 
 def test_compare_stages_name_no_experiment():

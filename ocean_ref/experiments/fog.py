@@ -141,4 +141,4 @@ def run(r: Renders) -> ExperimentResult:
         layers={"fog_factor": f[..., 0].astype(np.float32)}, distance=d)
 
 
-EXPERIMENT = register(Experiment("fog", switches="shading.fog", run=run))
+EXPERIMENT = register(Experiment("fog", switches="shading.fog", run=run, shared=SURFACE))

@@ -87,6 +87,10 @@ class Experiment:
     conclude : callable, optional
         ``conclude(result) -> list[str]``: notes drawn from the *measured* metrics of its comparisons
         (called after the measurement), so a note claims only what the numbers show.
+    shared : dict
+        Scene values other than the base that *every* physical render of the experiment shares (both
+        sides of each pair), e.g. the fog's rough glint surface (``fog.SURFACE``); the term stays the
+        only difference between the sides.
     """
 
     name: str
@@ -96,6 +100,7 @@ class Experiment:
     verdict: Callable = price_verdict
     gate: bool = False
     conclude: Callable | None = None
+    shared: dict = field(default_factory=dict)
 
 
 EXPERIMENTS: dict[str, Experiment] = {}
