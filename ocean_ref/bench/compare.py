@@ -10,6 +10,10 @@ what the samplers buy.
    need at the rate their passes took (half-width ~ 1/sqrt(passes)). Per experiment: its spp, the
    headline error and its relative half-width, the CIEDE2000 mean with its interval, and the noise
    (mean sigma of test - reference per pixel, paired passes) against the MAE.
+   A second compare with a far-apart seed (:data:`SEEDS`: no pass in common, hashed pass seeds)
+   follows, and every path-traced headline (rmse_unbiased, MAE, CIEDE2000, HDR-FLIP) of the two is
+   checked for agreement within the interval of their difference, each at the Bonferroni level
+   0.05 / m for the m headlines compared (as ``tests/test_verdict.py`` does at 64x36).
 2. **Samplers at equal time**: the physical pairs of deep, fog and specular at 160x90 (``--quick``:
    80x45), 16 passes of 4 spp, with each Mitsuba sampler (``independent``, ``stratified``,
    ``multijitter``, ``orthogonal``, ``ldsampler``; each pass has its own seed, so the scrambles of
@@ -45,6 +49,24 @@ SCENE = ROOT / "scenes" / "gerstner_perlin.toml"
 TARGET_S = 120.0
 SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
 NOISY = ("deep", "fog", "specular")
+SEEDS = (0, 1000003)  # the second compare's seed is far from the first (and shares no pass with it)
+HEADLINES = ("rmse_unbiased", "mae", "ciede2000_mean", "hdr_flip")
+
+
+def agreement(a: dict, b: dict) -> list[dict]:
+    """Rows (experiment, metric, a, b, |a - b|, allowed, agrees) of two compares' path-traced headlines."""
+    from scipy import stats
+
+    pairs = [(n, k, a[n]["intervals"][k], b[n]["intervals"][k]) for n in a
+             if n in b and a[n].get("spp") for k in HEADLINES if k in a[n]["intervals"]]
+    widen = float(stats.norm.ppf(1 - 0.025 / max(len(pairs), 1)) / stats.norm.ppf(0.975))
+    rows = []
+    for n, k, x, y in pairs:
+        allowed = widen * float(np.hypot(x["half_width"], y["half_width"]))
+        diff = abs(x["value"] - y["value"])
+        rows.append({"experiment": n, "metric": k, "a": x["value"], "b": y["value"], "difference": diff,
+                     "allowed": allowed, "agrees": bool(diff <= allowed)})
+    return rows
 
 
 def samplers(quick: bool = False) -> list[dict]:
@@ -166,9 +188,15 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
     size = (320, 180) if quick else (640, 360)
     with tempfile.TemporaryDirectory(prefix="ocean-ref-bench-compare-") as tmp:
         t0 = time.perf_counter()
-        res = run_compare(SCENE, out_dir=tmp, spp=spp, size=size, experiments="all", progress=False,
-                          target=DEFAULT_TARGET, budget_s=DEFAULT_BUDGET_S)
+        res = run_compare(SCENE, out_dir=Path(tmp) / "a", spp=spp, size=size, experiments="all", progress=False,
+                          target=DEFAULT_TARGET, budget_s=DEFAULT_BUDGET_S,
+                          overrides=[f"reference.seed={SEEDS[0]}"])
         wall = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        other = run_compare(SCENE, out_dir=Path(tmp) / "b", spp=spp, size=size, experiments="all",
+                            progress=False, target=DEFAULT_TARGET, budget_s=DEFAULT_BUDGET_S,
+                            overrides=[f"reference.seed={SEEDS[1]}"])
+        wall_other = time.perf_counter() - t1
     tm = res.timings.to_dict()
     conv = res.convergence
     stages = ("frame", "realtime", "reference", "metrics", "report")
@@ -207,7 +235,17 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
               f"{'-' if c['noise_sigma'] is None else format(c['noise_sigma'], '8.4f'):>8} "
               f"{c['metrics']['mae']:8.4f} "
               f"{'-' if row['seconds_per_pass'] is None else format(row['seconds_per_pass'], '7.2f'):>7}")
+    agree = agreement(res.metrics["experiments"], other.metrics["experiments"])
+    print(f"\nseeds {SEEDS[0]} and {SEEDS[1]} (second compare {wall_other:.1f} s, "
+          f"{other.convergence.stopped}): {sum(r_['agrees'] for r_ in agree)} of {len(agree)} path-traced "
+          "headlines agree within the interval of their difference (Bonferroni)")
+    print(f"{'experiment':<10} {'metric':<15} {'seed a':>10} {'seed b':>10} {'|a - b|':>9} {'allowed':>9}")
+    for r_ in agree:
+        print(f"{r_['experiment']:<10} {r_['metric']:<15} {r_['a']:10.4g} {r_['b']:10.4g} "
+              f"{r_['difference']:9.3g} {r_['allowed']:9.3g}" + ("" if r_["agrees"] else "  DISAGREE"))
     out = {"scene": SCENE.stem, "size": list(size), "first_spp": default_spp(spp), "wall_s": wall, **tm,
+           "seeds": list(SEEDS), "second_wall_s": wall_other, "second_stopped": other.convergence.stopped,
+           "seed_agreement": agree,
            "shares": {s_: tm[s_] / tm["total"] for s_ in stages}, "target_s": TARGET_S,
            "convergence": res.metrics["convergence"], "converged_s": conv.seconds,
            "seconds_to_resolve_more": more, "time_to_resolved_verdict_s": to_verdict,
