@@ -54,7 +54,11 @@ HEADLINES = ("rmse_unbiased", "mae", "ciede2000_mean", "hdr_flip")
 
 
 def agreement(a: dict, b: dict) -> list[dict]:
-    """Rows (experiment, metric, a, b, |a - b|, allowed, agrees) of two compares' path-traced headlines."""
+    """Rows (experiment, metric, a, b, |a - b|, allowed, agrees) of two compares' path-traced headlines.
+
+    The noise-free error (rmse_unbiased) must agree at any spp; the metrics that include the noise
+    (MAE, CIEDE2000, HDR-FLIP) rise with it, so two compares that converged to different spp are
+    expected to differ by that bias: there ``agrees`` is None (not comparable) unless the spp match."""
     from scipy import stats
 
     pairs = [(n, k, a[n]["intervals"][k], b[n]["intervals"][k]) for n in a
@@ -64,8 +68,10 @@ def agreement(a: dict, b: dict) -> list[dict]:
     for n, k, x, y in pairs:
         allowed = widen * float(np.hypot(x["half_width"], y["half_width"]))
         diff = abs(x["value"] - y["value"])
+        same_spp = a[n]["spp"] == b[n]["spp"]
         rows.append({"experiment": n, "metric": k, "a": x["value"], "b": y["value"], "difference": diff,
-                     "allowed": allowed, "agrees": bool(diff <= allowed)})
+                     "allowed": allowed, "spp": [a[n]["spp"], b[n]["spp"]],
+                     "agrees": bool(diff <= allowed) if (k == "rmse_unbiased" or same_spp) else None})
     return rows
 
 
@@ -236,13 +242,17 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
               f"{c['metrics']['mae']:8.4f} "
               f"{'-' if row['seconds_per_pass'] is None else format(row['seconds_per_pass'], '7.2f'):>7}")
     agree = agreement(res.metrics["experiments"], other.metrics["experiments"])
+    judged = [r_ for r_ in agree if r_["agrees"] is not None]
     print(f"\nseeds {SEEDS[0]} and {SEEDS[1]} (second compare {wall_other:.1f} s, "
-          f"{other.convergence.stopped}): {sum(r_['agrees'] for r_ in agree)} of {len(agree)} path-traced "
-          "headlines agree within the interval of their difference (Bonferroni)")
-    print(f"{'experiment':<10} {'metric':<15} {'seed a':>10} {'seed b':>10} {'|a - b|':>9} {'allowed':>9}")
+          f"{other.convergence.stopped}): {sum(r_['agrees'] for r_ in judged)} of {len(judged)} comparable "
+          "path-traced headlines agree within the interval of their difference (Bonferroni; the metrics "
+          "that include the noise only at equal spp)")
+    print(f"{'experiment':<10} {'metric':<15} {'spp':>9} {'seed a':>10} {'seed b':>10} {'|a - b|':>9} "
+          f"{'allowed':>9}")
     for r_ in agree:
-        print(f"{r_['experiment']:<10} {r_['metric']:<15} {r_['a']:10.4g} {r_['b']:10.4g} "
-              f"{r_['difference']:9.3g} {r_['allowed']:9.3g}" + ("" if r_["agrees"] else "  DISAGREE"))
+        flag = {True: "", False: "  DISAGREE", None: "  (other spp: not comparable)"}[r_["agrees"]]
+        print(f"{r_['experiment']:<10} {r_['metric']:<15} {'/'.join(map(str, r_['spp'])):>9} {r_['a']:10.4g} "
+              f"{r_['b']:10.4g} {r_['difference']:9.3g} {r_['allowed']:9.3g}" + flag)
     out = {"scene": SCENE.stem, "size": list(size), "first_spp": default_spp(spp), "wall_s": wall, **tm,
            "seeds": list(SEEDS), "second_wall_s": wall_other, "second_stopped": other.convergence.stopped,
            "seed_agreement": agree,
