@@ -332,10 +332,12 @@ def sky_without_sun(scene, env: EnvMap) -> tuple[EnvMap, str]:
         return env, "the scene's sun disk is not in the map"
     found = sun_of(env)
     if not found.separable:
-        return env, "no separable sun in the sky (" + (found.reason or ", ".join(found.flags)) + "): kept whole"
+        why = found.reason or ", ".join(found.flags)
+        return env, f"no separable sun in the sky ({why}): kept whole"
     data, _ = separate_sun(env, found)
     return (EnvMap(data, env.rotation, env.source, env.notes + ("sun taken out",)),
-            f"the sky's sun ({found.angular_radius:.3g} deg) taken out, its region set to the surrounding sky")
+            f"the sky's sun ({found.angular_radius:.3g} deg) taken out, its region set to the "
+            "surrounding sky")
 
 
 def _rot_y(deg: float) -> np.ndarray:

@@ -34,7 +34,7 @@ def test_clear_water_pairs_the_deep_renders(seed):
     # the same expectation: a paired t-test of the passes' water means (the image mean's spread holds
     # the glints' heavy tail), and the per-pixel differences centred on 0 in units of their sigma
     d = np.stack([np.asarray(c, np.float64)[w].mean() - np.asarray(p, np.float64)[w].mean()
-                  for c, p in zip(clear.pass_means, path.pass_means)])
+                  for c, p in zip(clear.pass_means, path.pass_means, strict=True)])
     t = d.mean() / (d.std(ddof=1) / np.sqrt(d.size))
     assert abs(t) < 4.0, t
     v = paired_variance(clear.pass_means, path.pass_means, path.pass_counts)[w]

@@ -230,8 +230,8 @@ def test_fog_pair_is_correlated_and_unbiased():
     r = Renders(sc, SIZE, float(sc.time.t), 16, progress=False)
     res = fog.run(r)
     h = res.headline
-    clear = r.reference("physical", **{**with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY),
-                                       **fog.SURFACE})
+    clear_values = with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY)
+    clear = r.reference("physical", **{**clear_values, **fog.SURFACE})
     fogged = r.reference("physical", **{**with_base(shading__fog="exp2"), **fog.SURFACE})
     w = h.mask
     paired = paired_variance(clear.pass_means, fogged.pass_means, clear.pass_counts)
@@ -349,7 +349,8 @@ def test_specular_test_side_carries_no_mirrored_sun_samples():
     assert "taken out" in note
     bound = float(np.max(sky.data)) + float(np.max(sc.water.deep_colour)) * relative_eta(r.frame) ** 2
     n = np.asarray(sunless.pass_counts, np.float64)[:, None]
-    worst = max(float(np.max(np.asarray(m, np.float64)[w] * k)) for m, k in zip(sunless.pass_means, n))
+    worst = max(float(np.max(np.asarray(m, np.float64)[w] * k))
+                for m, k in zip(sunless.pass_means, n, strict=True))
     assert worst <= bound * 1.001, (worst, bound)  # a pass mean times its spp bounds every sample
     sun_L = float(np.max(sun_of(r.frame.environment).radiance))
     assert max(float(np.max(np.asarray(m, np.float64)[w])) for m in lit.pass_means) > 0.01 * sun_L / 16

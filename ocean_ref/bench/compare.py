@@ -130,7 +130,8 @@ def _before(r, name: str):
         phong = (np.asarray(r.realtime(**with_base(shading__specular="phong")).rgb, np.float64)
                  - np.asarray(r.realtime(**BASE).rgb, np.float64))
         return Comparison("before", np.asarray(base.rgb, np.float64) + phong, glint.rgb, None,
-                          water_mask(base, glint), passes=paired(base, glint, lambda b: np.asarray(b, np.float64) + phong))
+                          water_mask(base, glint),
+                          passes=paired(base, glint, lambda b: np.asarray(b, np.float64) + phong))
     # fog on the smooth surface
     clear = r.reference("physical", **with_base(shading__fog="exp2", shading__fog_density=fog.CLEAR_DENSITY))
     fogged = r.reference("physical", **with_base(shading__fog="exp2"))
@@ -194,7 +195,8 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
     size = (320, 180) if quick else (640, 360)
     with tempfile.TemporaryDirectory(prefix="ocean-ref-bench-compare-") as tmp:
         t0 = time.perf_counter()
-        res = run_compare(SCENE, out_dir=Path(tmp) / "a", spp=spp, size=size, experiments="all", progress=False,
+        res = run_compare(SCENE, out_dir=Path(tmp) / "a", spp=spp, size=size, experiments="all",
+                          progress=False,
                           target=DEFAULT_TARGET, budget_s=DEFAULT_BUDGET_S,
                           overrides=[f"reference.seed={SEEDS[0]}"])
         wall = time.perf_counter() - t0

@@ -143,7 +143,8 @@ class Renders:
             if without_sun:
                 from realtime.sun import sky_without_sun
 
-                frame = dataclasses.replace(frame, environment=sky_without_sun(frame.scene, frame.environment)[0])
+                sky = sky_without_sun(frame.scene, frame.environment)[0]
+                frame = dataclasses.replace(frame, environment=sky)
             self._gl[k] = capture(frame, supersample=1)
             self.timings.realtime += time.perf_counter() - t0
             self.timings.realtime_renders += 1

@@ -135,7 +135,8 @@ def run(r: Renders) -> ExperimentResult:
                      "c (1 - f) is measured.")
     return ExperimentResult(
         name="fog", isolates="fog: exp2 toward a constant colour vs a participating medium",
-        test_label="physical twin without fog (volpath, vanishing fog medium; rough glint) + the real-time exp2 fog",
+        test_label="physical twin without fog (volpath, vanishing fog medium; rough glint) "
+                   "+ the real-time exp2 fog",
         reference_label="physical twin, homogeneous fog medium lit by sky and sun (volpath; rough glint)",
         comparisons=comps, numbers=numbers, notes=notes, figures=figures,
         layers={"fog_factor": f[..., 0].astype(np.float32)}, distance=d)

@@ -38,8 +38,9 @@ def run(r: Renders) -> ExperimentResult:
     sun_rt = np.asarray(g_on.rgb, np.float64) - np.asarray(g_sunless.rgb, np.float64)  # mirrored sun + Phong
     phong = np.asarray(g_on.rgb, np.float64) - np.asarray(g_off.rgb, np.float64)
     test = np.asarray(base.rgb, np.float64) + sun_rt
-    comps = [Comparison(f"Phong n={sh.shininess:g} (real-time sun) vs rough dielectric glint", test, glint.rgb,
-                        None, water, passes=paired(base, glint, lambda b: np.asarray(b, np.float64) + sun_rt)),
+    comps = [Comparison(f"Phong n={sh.shininess:g} (real-time sun) vs rough dielectric glint", test,
+                        glint.rgb, None, water,
+                        passes=paired(base, glint, lambda b: np.asarray(b, np.float64) + sun_rt)),
              # the Phong lobe alone as the sun's glint (the real-time mirror image of the sun left out)
              Comparison(f"Phong n={sh.shininess:g} alone vs rough dielectric glint",
                         np.asarray(base.rgb, np.float64) + phong, glint.rgb,
