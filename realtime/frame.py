@@ -5,8 +5,9 @@ Everything either renderer needs for one moment of the ocean, and nothing GL- or
 :func:`realtime.ocean.Ocean.frame`; :meth:`Frame.save` writes it as ``.npz`` for inspection.
 
 Deferred geometry: for a strategy whose vertex shader displaces the mesh (``Frame.gpu_displacement``,
-GerstnerPerlin) the GL
-renderer reads only ``rest_positions``, the waves and the normal map, so the numpy twin of the shader
+GerstnerPerlin; the spectrum's texture path) the GL
+renderer reads only ``rest_positions``, the waves and the normal map (or the cascade maps), so the
+numpy twin of the shader
 (``GEOMETRY_FIELDS``: positions, normals, tangents, binormals, foam_heuristic, jacobian) may be handed
 in as one :class:`Deferred`: it is computed on the first read of any of these fields, once, from inputs
 frozen when the Frame was made (the same function and inputs as the eager path, so the arrays are
@@ -28,6 +29,7 @@ import numpy as np
 from .camera import CameraState
 from .envmap import EnvMap
 from .waves.base import WaveSet
+from .waves.cascade_maps import CascadeMaps
 
 GEOMETRY_FIELDS = ("positions", "normals", "tangents", "binormals", "foam_heuristic", "jacobian")
 
@@ -114,6 +116,9 @@ class Frame:
     # with normal_map (the strategy's WaveStrategy.gpu_displacement; GerstnerPerlin); False: the mesh is
     # displaced on the CPU (positions, normals, ... as drawn)
     gpu_displacement: bool = False
+    # the spectrum's texture path (gpu_displacement and not None): the cascades' fields as the shaders
+    # sample them (realtime.waves.cascade_maps); the geometry fields are their numpy twin
+    cascade_maps: CascadeMaps | None = None
 
     # the geometry may arrive as one Deferred (see the module docs); reads always give arrays
     positions = _GeometryField()  # the annotation above declares the field
@@ -191,6 +196,9 @@ class Frame:
             elif isinstance(v, WaveSet):
                 for g in dataclasses.fields(v):
                     arrays[f"waves_{g.name}"] = getattr(v, g.name)
+            elif isinstance(v, CascadeMaps):
+                arrays["cascade_maps_atlas"] = v.atlas
+                meta["cascade_maps_tiles"] = list(v.tiles)
             elif isinstance(v, EnvMap):
                 arrays["environment"] = v.data
                 meta["environment_rotation"] = v.rotation

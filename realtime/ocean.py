@@ -190,8 +190,9 @@ class Ocean:
             notes.append(f"camera height capped to camera.max_height={sc.camera.max_height:g} m")
         visible = self.mesh.update_mesh_position(proj, max_amp, offset)
         normal_map = s.normal_map(self.time)
+        maps = s.cascade_maps(self.time) if s.gpu_displacement and hasattr(s, "cascade_maps") else None
         common = dict(scene=sc, time=self.time, strategy=s.name, gpu_displacement=bool(s.gpu_displacement),
-                      camera=cam, projector=proj,
+                      cascade_maps=maps, camera=cam, projector=proj,
                       environment=self.environment, waves=_frozen_waves(s.wave_set()),
                       normal_map=None if normal_map is None else freeze(normal_map),
                       foam_texture=self.foam_texture, max_amp=max_amp, offset=offset)
@@ -207,7 +208,9 @@ class Ocean:
         x0, z0 = m.x.ravel(), m.z.ravel()
         rest = freeze(np.stack([x0, np.zeros_like(x0), z0], axis=-1))
         name, t = s.name, self.time
-        if s.gpu_displacement and hasattr(s, "surface_of"):
+        if maps is not None:  # the spectrum's texture path: the twin samples the Frame's own maps
+            geometry = Deferred(lambda: _geometry(maps.surface(rest[:, 0], rest[:, 2]), name, t, len(rest)))
+        elif s.gpu_displacement and hasattr(s, "surface_of"):
             # the vertex shader displaces the mesh: the numpy twin is deferred until someone reads it,
             # from the Frame's frozen waves and rest grid (the twin rounds x0, z0 to float32 first, so
             # the float32 rest positions are the same input); see realtime.frame.Deferred

@@ -209,6 +209,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "fft_size": _k("int", 256, "FFT grid points per side of each cascade (a power of two)", 16, 1024),
         "tile_sizes": _k("vec3", (400.0, 64.0, 10.0), "tile size (m) of each cascade, strictly "
                          "decreasing; each keeps the wavenumbers of its own band", 0.01, 1e5),
+        "spectrum_path": _k("str", "texture", "how the spectral ocean reaches GL: texture = its cascades "
+                            "as textures, the vertex shader displaces the mesh, normals and Jacobian per "
+                            "pixel; mesh = the CPU displaces the mesh (normals per vertex)",
+                            choices=("texture", "mesh")),
     },
     "mesh": {
         "resolution": _k("int", 128, "grid points per side of the projected mesh", 2, 2048),

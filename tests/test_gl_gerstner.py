@@ -162,18 +162,25 @@ def test_gpu_displaced_image_equals_the_general_pair_fed_the_numpy_twin(renderer
 
 
 def test_the_frame_carries_the_strategys_gpu_displacement_and_the_renderer_follows_it(repo_root):
-    # Frame.gpu_displacement is the strategy's class flag (set where the Frame is built), and the flag --
-    # not the strategy's name -- picks the GL program and the twin's bump mapping
-    from ocean_ref.twin.shading import uses_bump_map
+    # Frame.gpu_displacement is the strategy's flag (set where the Frame is built), and the flag and the
+    # Frame's inputs -- not the strategy's name -- pick the GL program and the twin's per-pixel normals:
+    # the Gerstner waves and normal map (GerstnerPerlin), the cascade maps (the spectrum's texture path,
+    # waves.spectrum_path = "texture", the default) or the CPU mesh
+    from ocean_ref.twin.shading import uses_bump_map, uses_cascade_maps
     from realtime.gl.resources import water_mode
     from realtime.ocean import build_frame
     from realtime.scene import load_scene
-    from realtime.waves import STRATEGIES
+    from realtime.waves import STRATEGIES, make_strategy
 
-    sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=8"])
-    for name, cls in STRATEGIES.items():
-        f = build_frame(sc, strategy=name, size=(32, 18))
-        assert f.gpu_displacement is cls.gpu_displacement, name
-        assert water_mode(f) == ("gp" if cls.gpu_displacement else "general")
-        assert uses_bump_map(f) == cls.gpu_displacement
-    assert STRATEGIES["gerstner_perlin"].gpu_displacement
+    for path in ("texture", "mesh"):
+        sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml",
+                        ["mesh.resolution=8", f'waves.spectrum_path="{path}"'])
+        for name in STRATEGIES:
+            gpu = make_strategy(name, sc.waves).gpu_displacement
+            f = build_frame(sc, strategy=name, size=(32, 18))
+            assert f.gpu_displacement is gpu, name
+            fft = name == "spectrum" and path == "texture"
+            assert gpu == (name == "gerstner_perlin" or fft), name
+            assert water_mode(f) == ("fft" if fft else "gp" if gpu else "general")
+            assert uses_bump_map(f) == (name == "gerstner_perlin")
+            assert uses_cascade_maps(f) == fft and (f.cascade_maps is not None) == fft

@@ -17,7 +17,9 @@ the GL programs their defines and uniforms.
 
 Sky pixels take env(view ray). Per-vertex quantities (foam factor, fog exponent) are computed at the
 vertices and interpolated with the barycentrics, exactly as GL's varyings (perspective-correct
-interpolation equals barycentric interpolation on the 3D triangle).
+interpolation equals barycentric interpolation on the 3D triangle). The spectrum's texture path
+(:func:`uses_cascade_maps`) takes N and the foam factor per pixel from its cascade maps at the
+interpolated rest point, as its fragment shader does.
 """
 
 from __future__ import annotations
@@ -114,6 +116,34 @@ def foam_factor_per_vertex(frame) -> np.ndarray:
     return FOAM.on(frame, frame)
 
 
+def uses_cascade_maps(frame) -> bool:
+    """A Frame of the spectrum's texture path: normals and Jacobian per pixel from its cascade maps,
+    as its GL program (``water_fft_fs.glsl``) takes them."""
+    return frame.gpu_displacement and getattr(frame, "cascade_maps", None) is not None
+
+
+@dataclass(frozen=True, eq=False)
+class PointFoamInputs:
+    """The per-point inputs the FOAM references read (:data:`~realtime.shading_terms.FOAM`), at the
+    pixels instead of the vertices: the rest points, ``dot(up, N)`` and the Jacobian."""
+
+    rest_positions: np.ndarray
+    foam_heuristic: np.ndarray
+    jacobian: np.ndarray
+
+
+def cascade_shading(frame, prim: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N (M, 3), foamFactor (M,)) per pixel of the spectrum's texture path: the cascade maps sampled
+    at the interpolated rest point (the GL varying ``vRest``) with the GL shader's own arithmetic
+    (:meth:`realtime.waves.cascade_maps.CascadeMaps.surface`), the foam factor of ``shading.foam``
+    from that N and J."""
+    rest = interpolate(frame.rest_positions, frame.indices, prim, bary)
+    s = frame.cascade_maps.surface(rest[:, 0], rest[:, 2])
+    N = _normalize(np.asarray(s.normals, np.float64))
+    J = np.asarray(s.jacobian, np.float64)
+    return N, FOAM.on(frame, PointFoamInputs(rest, N[:, 1].copy(), J))
+
+
 def uses_bump_map(frame) -> bool:
     """A GPU-displaced Frame (GerstnerPerlin) shades with its Perlin normal map, as its GL program does
     (docs/design.md §3.3, GerstnerPerlin shader pair)."""
@@ -156,7 +186,11 @@ def shade(frame, hits: Hits) -> dict[str, np.ndarray]:
     if m.any():
         P = interpolate(frame.positions, frame.indices, prim, bary)
         uv = interpolate(frame.uvs, frame.indices, prim, bary)
-        N = shading_normals(frame, prim, bary, uv)
+        if uses_cascade_maps(frame):
+            N, ff = cascade_shading(frame, prim, bary)
+        else:  # foam: foamFactor per vertex, interpolated
+            N = shading_normals(frame, prim, bary, uv)
+            ff = interpolate(foam_factor_per_vertex(frame), frame.indices, prim, bary)
         I = _normalize(P - E)
         IdotN = np.einsum("ij,ij->i", I, N)
         cos_i = -IdotN  # each Fresnel model clips it (but the unclamped power term, as the shader)
@@ -166,8 +200,7 @@ def shade(frame, hits: Hits) -> dict[str, np.ndarray]:
         F = FRESNEL.on(frame, cos_i)
         deep = np.asarray(water.deep_colour, np.float64)
         colour = deep + (reflected - deep) * F[:, None]
-        # foam: foamFactor per vertex, interpolated; the foam texture at uv
-        ff = interpolate(foam_factor_per_vertex(frame), frame.indices, prim, bary)
+        # foam: the foam texture at uv where foamFactor is small
         foam = sample_bilinear_repeat(frame.foam_texture, uv)
         colour = foam[:, None] + (colour - foam[:, None]) * ff[:, None]
         # the sun's glint

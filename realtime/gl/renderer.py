@@ -47,8 +47,9 @@ flipped once, in :meth:`Renderer.read`, so that row 0 is the top row.
 Shading (the contract shared with the Mitsuba twin's matched mode; docs/design.md §3, the shaders say the
 same): per pixel with E = eye, P = interpolated world position, I = normalize(P - E), N =
 normalize(interpolated vertex normal) -- GerstnerPerlin: N' = normalize(bumpyness (T n.x + B n.y) + N n.z), T
-= dP/dz0 and B = dP/dx0 interpolated unnormalised, n from the normal map at uv * foam_tile / normal_map_tile
---, cos = max(-dot(I, N), 0): colour = mix(fog_colour, mix(foam(uv), mix(deep, env(reflect(I, N)), F),
+= dP/dz0 and B = dP/dx0 interpolated unnormalised, n from the normal map at uv * foam_tile / normal_map_tile;
+the spectrum's texture path: N and the Jacobian per pixel from the cascade maps at the interpolated rest
+point (realtime/waves/cascade_maps.py) --, cos = max(-dot(I, N), 0): colour = mix(fog_colour, mix(foam(uv), mix(deep, env(reflect(I, N)), F),
 foamFactor) + spec, fogFactor). The switchable terms (F, foamFactor, spec, fog), their modes, defines,
 uniforms and numpy references are declared once in :mod:`realtime.shading_terms`.
 
@@ -77,6 +78,7 @@ from .switches import (
 from .uniforms import (
     MAX_WAVES,
     SKY_FRACTION,
+    cascade_defines,
     set_uniform,
     sky_uniforms,
     water_uniforms,
@@ -153,7 +155,7 @@ class Renderer:
         self._readback = Readback()
         self.water_batches = WATER_BATCHES
         self._index_count = 0
-        self._mode: str | None = None  # 'general' | 'gp'
+        self._mode: str | None = None  # 'general' | 'gp' | 'fft'
         # the skybox: ONE quad geometry (+Z face, two triangles) shared by six faces
         quad = np.array([[-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, -1, 1], [1, 1, 1], [-1, 1, 1]], np.float32)
         self._sky_vbo = ctx.buffer(quad.tobytes())
@@ -167,22 +169,25 @@ class Renderer:
 
     # ------------------------------------------------------------------------------------------------
     def program(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0,
-                switches: dict[str, str] | None = None):
+                switches: dict[str, str] | None = None, defines: dict[str, int] | None = None):
         """The cached program ``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``).
 
         ``wave_count`` is the GerstnerPerlin loop length, compiled in as ``WAVE_COUNT`` (one program per
         count; the life cycle keeps the count, so this compiles once per scene). ``switches`` are the
         fidelity switches (``{"fresnel": "exact", ...}``, missing ones at the scene defaults), compiled in
         as ``FRESNEL_MODEL``, ``FOAM_MODEL``, ``FOG_MODEL`` and ``SPECULAR_MODEL``: one program per
-        configuration, built the first time it is drawn (:mod:`realtime.gl.switches`).
+        configuration, built the first time it is drawn (:mod:`realtime.gl.switches`). ``defines`` are
+        the program's own compile-time sizes (:func:`cascade_defines` for ``water_fft``).
         """
         self.make_current()
-        return self._programs.get(name, varyings, wave_count, switches)
+        return self._programs.get(name, varyings, wave_count, switches, defines)
 
     def _water_program(self, frame):
         sw = frame_switches(frame)
         if self._mode == "gp":
             return self.program("water_gp", wave_count=len(frame.waves), switches=sw)
+        if self._mode == "fft":
+            return self.program("water_fft", switches=sw, defines=cascade_defines(frame.cascade_maps))
         return self.program("water", switches=sw)
 
     def target(self, size: tuple[int, int], layers: bool = True):
@@ -215,6 +220,8 @@ class Renderer:
         mode = water_mode(frame)
         if mode == "gp":
             res.texture("normal", frame.normal_map, repeat_y=True)
+        elif mode == "fft":
+            res.texture("cascades", frame.cascade_maps.atlas, repeat_y=True)  # read by texelFetch
         realloc = res.upload_grid(frame)
         self._mode = mode
         prog = self._water_program(frame)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import OceanError
 from .readback import N_ATTACHMENTS
-from .uniforms import MAX_WAVES, f32
+from .uniforms import MAX_CASCADES, MAX_WAVES, TEXTURE_UNITS, f32
 from .vertex_order import RowPadder, gl_indices
 
 MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest goes first
@@ -22,6 +22,7 @@ MAX_TARGETS = 4  # cached framebuffers (sizes x with/without layers); the oldest
 # the grid UVs ("guv", inGridUV) are uploaded only when the grid changes.
 VERTEX_INPUTS = {
     "gp": (("rest", "rest_positions", "3f", "inRestPosition"),),
+    "fft": (("rest", "rest_positions", "3f", "inRestPosition"),),
     "general": (("pos", "positions", "3f", "inPosition"), ("nrm", "normals", "3f", "inNormal"),
                 ("fh", "foam_heuristic", "1f", "inFoamHeuristic"), ("jac", "jacobian", "1f", "inJacobian")),
 }
@@ -32,18 +33,25 @@ class DrawError(OceanError, RuntimeError):
     """The frame cannot be drawn (inconsistent arrays)."""
 
 
+GPU_MODES = ("gp", "fft")  # the vertex shader displaces the rest grid
+
+
 def water_mode(frame) -> str:
-    """Which water program draws the Frame: ``"gp"`` (the vertex shader displaces) or ``"general"``."""
-    return "gp" if frame.gpu_displacement else "general"
+    """Which water program draws the Frame: ``"gp"`` (the vertex shader displaces with Gerstner waves),
+    ``"fft"`` (it samples the spectrum's cascade maps) or ``"general"`` (the CPU displaced the mesh)."""
+    if not frame.gpu_displacement:
+        return "general"
+    return "fft" if frame.cascade_maps is not None else "gp"
 
 
 def check_frame(frame) -> None:
     """Raise :class:`DrawError` unless the Frame's arrays can be uploaded and drawn as they are."""
     V = int(np.prod(frame.grid_shape))
-    gp = water_mode(frame) == "gp"
+    mode = water_mode(frame)
+    gp = mode == "gp"
     # the shapes the vertex buffers need: (V, c) for a "cf" input, (V,) for a scalar one
     need = {"grid_uvs": 2, **{name: (int(fmt[:-1]) if fmt != "1f" else 0)
-                              for _, name, fmt, _ in VERTEX_INPUTS["gp" if gp else "general"]}}
+                              for _, name, fmt, _ in VERTEX_INPUTS[mode]}}
     for k, c in need.items():
         a = getattr(frame, k)
         shape = (V, c) if c else (V,)
@@ -63,6 +71,17 @@ def check_frame(frame) -> None:
         raise DrawError("a GerstnerPerlin Frame needs a normal_map")
     if gp and len(frame.waves) > MAX_WAVES:
         raise DrawError(f"{len(frame.waves)} waves; the shader holds at most {MAX_WAVES}")
+    if mode == "fft":
+        m = frame.cascade_maps
+        a = m.atlas
+        n = a.shape[1] // 2
+        if (a.dtype != np.float32 or a.ndim != 3 or a.shape != (m.cascades * n, 2 * n, 4) or n & (n - 1)
+                or not 1 <= m.cascades <= MAX_CASCADES):
+            raise DrawError(f"Frame.cascade_maps.atlas has shape {a.shape} ({a.dtype}) for {m.cascades} "
+                            f"cascades; expected (C N, 2 N, 4) float32, N a power of two, "
+                            f"1 <= C <= {MAX_CASCADES}")
+        if not np.isfinite(a).all():
+            raise DrawError("Frame.cascade_maps holds NaN or infinite values; nothing was drawn")
 
 
 class Resources:
@@ -153,14 +172,16 @@ class Resources:
         return tex
 
     def bind_textures(self, env_lookup: str) -> None:
-        """Units 0 (equirect sky) or 3 (cube sky), 1 (foam) and 2 (normal map, once uploaded)."""
+        """Units 0 (equirect sky) or 3 (cube sky), 1 (foam), 2 (normal map) and 4 (cascade maps), the
+        last two once uploaded."""
         if env_lookup == "cube":
             self.tex["cube"][1].use(3)
         else:
             self.tex["env"][1].use(0)
         self.tex["foam"][1].use(1)
-        if "normal" in self.tex:
-            self.tex["normal"][1].use(2)
+        for slot, unit in TEXTURE_UNITS.items():
+            if slot in self.tex:
+                self.tex[slot][1].use(unit)
 
     # ------------------------------------------------------------------------------------------------
     def buffer(self, name: str, arr: np.ndarray, dtype=np.float32) -> bool:
@@ -222,7 +243,7 @@ class Resources:
 
     def trivial_vao(self, mode: str, program):
         """The benchmark baseline's vertex array: the prepared positions (or rest grid) and indices."""
-        src = self.bufs["rest" if mode == "gp" else "pos"]
+        src = self.bufs["rest" if mode in GPU_MODES else "pos"]
         key = (src, self.bufs["idx"])
         if self.trivial_key != key:  # rebuilt whenever a buffer it reads was reallocated
             old = self.vaos.pop("trivial", None)

@@ -58,13 +58,15 @@ class Programs:
         self.cache: dict[tuple, object] = {}
 
     def get(self, name: str, varyings: tuple[str, ...] = (), wave_count: int = 0,
-            switches: dict[str, str] | None = None):
-        """``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``), compiled once."""
+            switches: dict[str, str] | None = None, defines: dict[str, int] | None = None):
+        """``<name>_vs.glsl`` + ``<name>_fs.glsl`` (vertex only with ``varyings``), compiled once per
+        configuration; ``defines`` are the program's own (the spectrum's ``CASCADES``, ``FFT_SIZE``)."""
         sw = fidelity_defines(switches)
-        key = (name, tuple(varyings), int(wave_count), tuple(sorted(sw.items())))
+        own = {k: int(v) for k, v in (defines or {}).items()}
+        key = (name, tuple(varyings), int(wave_count), tuple(sorted(sw.items())), tuple(sorted(own.items())))
         if key not in self.cache:
             fs = None if varyings else f"{name}_fs.glsl"
-            defines = {**self.defines, "WAVE_COUNT": int(wave_count), **sw}
+            defines = {**self.defines, "WAVE_COUNT": int(wave_count), **own, **sw}
             self.cache[key] = build_program(self.ctx, f"{name}_vs.glsl", fs, defines=defines,
                                             varyings=varyings, search=self.shader_dir)
         return self.cache[key]

@@ -9,9 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene import SCHEMA
 from ..shading_terms import TERMS
 
 MAX_WAVES = 64  # the scene's waves.wave_count upper bound; the shader's uniform arrays hold this many
+MAX_CASCADES = int(SCHEMA["waves"]["cascades"].hi)  # the spectrum's cascades (compiled in as CASCADES)
+# the texture units of the optional water textures, by Resources slot: the GerstnerPerlin normal map and
+# the spectrum's cascade maps (units 0, 1 and 3 are the equirect sky, the foam and the cube sky)
+TEXTURE_UNITS = {"normal": 2, "cascades": 4}
 SKY_FRACTION = 0.5  # half the cube edge = this * far: the corners (0.87 far) stay inside the far plane
 
 
@@ -57,8 +62,13 @@ def water_uniforms(prog, frame) -> None:
     set_uniform(prog, "foamTex", 1)
     if frame.waves is not None and "kapf" in prog:
         write_wave_uniforms(prog, frame.waves, float(frame.time))
+    if "cascadeMaps" in prog:
+        set_uniform(prog, "cascadeMaps", TEXTURE_UNITS["cascades"])
+        u = prog.get("cascade", None)
+        if u is not None:  # (L, 1/L, N/L, 0) per cascade: the numpy twin's very values
+            u.write(frame.cascade_maps.uniforms()[: u.array_length].tobytes())
     if "normalMap" in prog:
-        set_uniform(prog, "normalMap", 2)
+        set_uniform(prog, "normalMap", TEXTURE_UNITS["normal"])
         set_uniform(prog, "normalMapScale", float(sh.foam_tile) / float(frame.scene.waves.normal_map_tile))
         set_uniform(prog, "bumpyness", float(sh.bumpyness))
 
@@ -105,3 +115,9 @@ def write_wave_uniforms(prog, waves, t: float) -> None:
         u = prog.get(k, None)
         if u is not None:
             u.write(a[: u.array_length].tobytes())
+
+
+def cascade_defines(maps) -> dict[str, int]:
+    """The spectrum program's compile-time sizes: ``CASCADES`` (the unrolled loop over the cascades)
+    and ``FFT_SIZE`` (N, the wrap mask N - 1) of the Frame's :class:`~realtime.waves.cascade_maps.CascadeMaps`."""
+    return {"CASCADES": int(maps.cascades), "FFT_SIZE": int(maps.n)}

@@ -79,6 +79,7 @@ import scipy.sparse
 from realtime.errors import SceneError
 
 from .base import Surface, WaveStrategy
+from .cascade_maps import CascadeMaps, surface_from_fields
 from .spectra import SeaSpectrum
 
 FFT_WORKERS = 2  # the machine's cores (see the module docstring for the measurement)
@@ -162,6 +163,9 @@ class SpectralOcean(WaveStrategy):
         self.dtype = np.dtype(dtype)
         self.cdtype = np.complex64 if self.dtype == np.float32 else np.complex128
         self.cfg = waves
+        # the texture path (the default): GL samples the cascades in its shaders, the Frame's mesh is
+        # their numpy twin (realtime/waves/cascade_maps.py); "mesh": the CPU displaces the mesh
+        self.gpu_displacement = waves.spectrum_path == "texture"
         if not float(waves.wind_speed) > 0:
             raise SceneError("the spectral ocean needs wind", key="waves.wind_speed", value=waves.wind_speed,
                              allowed="a wind speed > 0 (m/s) with waves.strategy = \"spectrum\"")
@@ -334,16 +338,16 @@ class SpectralOcean(WaveStrategy):
         x0 = np.ascontiguousarray(np.asarray(x0, self.dtype).reshape(-1))
         z0 = np.ascontiguousarray(np.asarray(z0, self.dtype).reshape(-1))
         s = self._sample(self._grids(t), self._weights(x0, z0))
-        eta, dx, dz, ex, ez, dxx, dzz, dxz = (s[:, i] for i in range(8))
-        one = self.dtype.type(1)
-        bx, by, bz = dxx + one, ex, dxz  # B = dP/dx0
-        tx, ty, tz = dxz, ez, dzz + one  # T = dP/dz0
-        nx, ny, nz = ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx  # T x B
-        inv = 1 / np.sqrt(nx * nx + ny * ny + nz * nz)
-        return Surface(positions=np.stack([x0 + dx, eta, z0 + dz], -1),
-                       normals=np.stack([nx * inv, ny * inv, nz * inv], -1),
-                       tangents=np.stack([tx, ty, tz], -1), binormals=np.stack([bx, by, bz], -1),
-                       jacobian=bx * tz - tx * bz)
+        return surface_from_fields(x0, z0, *(s[:, i] for i in range(8)))
+
+    def cascade_maps(self, t: float) -> CascadeMaps:
+        """The fields of time t as the GL texture path reads them (a frozen copy of the grids, viewed
+        as the atlas of :mod:`realtime.waves.cascade_maps`; float32, the textures' format)."""
+        g = self._grids(t)
+        C, n = g.shape[0], g.shape[1]
+        atlas = np.ascontiguousarray(g, np.float32).reshape(C * n, 2 * n, 4).copy()
+        atlas.setflags(write=False)
+        return CascadeMaps(atlas=atlas, tiles=tuple(c.tile for c in self.cascades))
 
     def velocity(self, x0, z0, t: float) -> np.ndarray:
         """(M, 3) dP/dt at the rest points (x0, z0): the interpolated analytic velocity fields."""
