@@ -170,25 +170,42 @@ def test_foam_fog_specular_references_known_values():
 # normal map, float32 texture coordinates (GL) against float64 (the twin) tilt the bump normal by ~1e-4
 # and the glint and the bright sky amplify it: measured mean <= 9.0e-5, p99 <= 4.4e-4, layers p99
 # <= 1.4e-4 (the Fresnel layer). The rest of the pixels are internal wave silhouettes, where a last-bit
-# difference in the hit moves the triangle.
-BOUNDS = {False: {"mean": 2e-5, "p99": 1e-4, "layer_p99": 2e-5},
-          True: {"mean": 2e-4, "p99": 1e-3, "layer_p99": 5e-4}}
+# difference in the hit moves the triangle. The spectrum's texture path (fft_storm) takes its normals
+# per pixel from the cascade maps at the interpolated rest point: within 100 m both agree to ~1e-6 in N;
+# beyond 300 m a pixel spans many texels of the 40 m cascade (no mip-maps), so the float32 (GL) and
+# float64 (twin) rest points sample visibly different normals: measured mean <= 1.19e-4, p99 <= 3.1e-4,
+# layers p99 <= 1.2e-4 (the Fresnel layer).
+BOUNDS = {"vertex": {"mean": 2e-5, "p99": 1e-4, "layer_p99": 2e-5},
+          "bump": {"mean": 2e-4, "p99": 1e-3, "layer_p99": 5e-4},
+          "cascades": {"mean": 2e-4, "p99": 6e-4, "layer_p99": 3e-4}}
 LAYER = {"fresnel": "fresnel", "foam": "foam", "fog": "fog", "specular": None}
 # a term's effect (mean |GL(mode) - GL(base)| over the water) must be this many times the mean bound, so
 # that the comparison resolves the term (measured: >= 47x, the fog of the GerstnerPerlin view)
 RESOLVES = 10.0
 
 
+def normals_of(frame) -> str:
+    """Where the frame's shading normals come from: the vertices, the GerstnerPerlin bump map, or the
+    spectrum's cascade maps per pixel (the key of BOUNDS)."""
+    from ocean_ref.twin.shading import uses_bump_map, uses_cascade_maps
+
+    return "bump" if uses_bump_map(frame) else "cascades" if uses_cascade_maps(frame) else "vertex"
+
+
+VIEWS = ("storm", "gerstner_perlin", "fft_storm")
+
+
 @pytest.fixture(scope="module")
 def views(repo_root):
-    """Two 160x90 Frames: Gerstner on the CPU (storm) and GerstnerPerlin (GPU displacement, normal map);
+    """Three 160x90 Frames: Gerstner on the CPU (storm), GerstnerPerlin (GPU displacement, normal map)
+    and the spectrum's texture path (fft_storm: GPU displacement, normals and Jacobian per pixel);
     folding foam at a threshold of 0.9 so that a third of the vertices carry foam."""
     from realtime.capture import capture
     from realtime.ocean import build_frame
     from realtime.scene import load_scene
 
     out = {}
-    for name in ("storm", "gerstner_perlin"):
+    for name in VIEWS:
         sc = load_scene(repo_root / "scenes" / f"{name}.toml", ["shading.foam_threshold=0.9"])
         fr = build_frame(sc, size=(160, 90))
         base = fr.with_scene(sc.with_values(**BASE))
@@ -205,10 +222,9 @@ def twin():
 
 @pytest.mark.gl
 @pytest.mark.mitsuba
-@pytest.mark.parametrize("view", ["storm", "gerstner_perlin"])
+@pytest.mark.parametrize("view", VIEWS)
 @pytest.mark.parametrize(("term", "mode"), CASES)
 def test_every_term_and_mode_agrees_between_gl_and_the_numpy_reference(views, twin, view, term, mode):
-    from ocean_ref.twin.shading import uses_bump_map
     from realtime.capture import capture
     from tests.test_twin_matched import _silhouette_band
 
@@ -220,7 +236,8 @@ def test_every_term_and_mode_agrees_between_gl_and_the_numpy_reference(views, tw
     assert not ((m_gl != m_mi) & ~_silhouette_band(m_mi)).any(), "water coverage differs off silhouettes"
     both = m_gl & m_mi
     assert both.mean() > 0.3
-    bound = BOUNDS[uses_bump_map(f)]
+    bound = BOUNDS[normals_of(f)]
+    assert normals_of(f) == {"storm": "vertex", "gerstner_perlin": "bump", "fft_storm": "cascades"}[view]
     d = np.abs(gl.rgb.astype(np.float64) - ref.rgb).max(-1)[both]
     assert d.mean() <= bound["mean"], d.mean()
     assert np.percentile(d, 99) <= bound["p99"], np.percentile(d, 99)
