@@ -33,21 +33,28 @@ MESH = 256
 SCENE = "gerstner_perlin.toml"
 
 
-def _scene(strategy: str):
+# extra rows: (label, strategy, overrides) -- the spectrum's CPU mesh path beside its texture path (the
+# default), so their ratio is measured in the same run
+VARIANTS = (("spectrum/mesh", "spectrum", ('waves.spectrum_path="mesh"',)),)
+
+
+def _scene(strategy: str, overrides: tuple[str, ...] = ()):
     from pathlib import Path
 
     from realtime.scene import load_scene
 
     root = Path(__file__).resolve().parents[2]
-    return load_scene(root / "scenes" / SCENE, [f'waves.strategy="{strategy}"', f"mesh.resolution={MESH}"])
+    return load_scene(root / "scenes" / SCENE, [f'waves.strategy="{strategy}"', f"mesh.resolution={MESH}",
+                                                *overrides])
 
 
-def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup: int = 2) -> dict:
+def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup: int = 2,
+            overrides: tuple[str, ...] = (), label: str | None = None) -> dict:
     """Median seconds per phase (and the bare baseline) over ``frames`` frames after ``warmup``."""
     from realtime.ocean import Ocean
 
     ctx = renderer.ctx
-    sc = _scene(strategy)
+    sc = _scene(strategy, overrides)
     ocean = Ocean(sc, size=size)
     dt = float(sc.time.dt)
     t = 0.0
@@ -78,7 +85,7 @@ def measure(renderer, strategy: str, size: tuple[int, int], frames: int, warmup:
     total = sum(med[p] for p in PHASES)
     best = sum(min(rec[p]) for p in PHASES)
     return {
-        "strategy": strategy, "size": f"{size[0]}x{size[1]}", "mesh": MESH, "frames": frames,
+        "strategy": label or strategy, "size": f"{size[0]}x{size[1]}", "mesh": MESH, "frames": frames,
         **{f"{p}_ms": 1e3 * med[p] for p in PHASES + ("bare",)},
         "frame_ms": 1e3 * total, "fps": 1.0 / total, "fps_best": 1.0 / best, "cpu_share": med["cpu"] / total,
         "draw_over_bare": med["draw"] / med["bare"] if med["bare"] > 0 else float("nan"),
@@ -97,7 +104,9 @@ def main(quick: bool = False) -> dict:
     r = shared_renderer()
     frames = 4 if quick else 15
     sizes = SIZES[:1] if quick else SIZES
-    rows = [measure(r, s, size, frames) for size in sizes for s in STRATEGIES]
+    rows = [row for size in sizes
+            for row in [measure(r, s, size, frames) for s in STRATEGIES]
+            + [measure(r, s, size, frames, overrides=o, label=lab) for lab, s, o in VARIANTS]]
     gl = renderer_string(r.ctx)
     print(f"real-time renderer, {gl}; mesh {MESH}^2, median of {frames} frames; "
           "bare = same mesh, trivial shader")
@@ -119,7 +128,22 @@ def main(quick: bool = False) -> dict:
               f"{w['draw_cpu_ms']:7.2f} {w['readback_cpu_ms']:7.2f} {w['frame_cpu_ms']:7.2f} "
               f"{w['bare_cpu_ms']:7.2f} {w['draw_cpu_ms'] / max(w['bare_cpu_ms'], 1e-9):9.2f}")
     print(target_line(rows))
+    for line in spectrum_lines(rows):
+        print(line)
     return {"renderer": gl, "mesh": MESH, "frames": frames, "rows": rows}
+
+
+def spectrum_lines(rows: list[dict]) -> list[str]:
+    """Per size: the spectrum's texture path against its CPU mesh path, measured in this run."""
+    out = []
+    for size in dict.fromkeys(w["size"] for w in rows):
+        tex = next((w for w in rows if w["strategy"] == "spectrum" and w["size"] == size), None)
+        mesh = next((w for w in rows if w["strategy"] == "spectrum/mesh" and w["size"] == size), None)
+        if tex and mesh:
+            out.append(f"spectrum {size}: texture path / mesh path: draw {tex['draw_ms'] / mesh['draw_ms']:.2f}, "
+                       f"cpu {tex['cpu_ms'] / mesh['cpu_ms']:.2f}, upload {tex['upload_ms'] / mesh['upload_ms']:.2f}, "
+                       f"frame {tex['frame_ms'] / mesh['frame_ms']:.2f}")
+    return out
 
 
 TARGET_FPS, TARGET_CPU_SHARE = 15.0, 0.25  # the issue's target for GerstnerPerlin 256^2 at 1280x720

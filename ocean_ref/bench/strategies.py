@@ -4,7 +4,8 @@ Per frame: ``advance(t, dt)`` + ``surface(x0, z0, t)`` + ``normal_map(t)`` on a 
 points (a 400 m square, the scale of the projected mesh near the camera) with the default
 ``[waves]`` section (8 waves, 4 octaves, 256² normal map). For ``gerstner_perlin`` two more rows
 split it: the CPU side the thesis runs each frame (``advance`` + ``normal_map``, independent of the
-grid size) and the numpy vertex-shader twin (``surface``, needed for the Frame).
+grid size) and the numpy vertex-shader twin (``surface``, needed for the Frame); for the spectrum
+the CPU side of its texture path (the FFT step and the cascade maps' copy for GL, no sampling).
 
 Figures are medians over frames and over rounds; the baseline, one ``np.sin`` over the same float32
 grid, is timed in every round next to the strategies, and each row gives its ratio to it, so runs
@@ -61,7 +62,7 @@ def _jobs(n: int):
             s.normal_map(t)  # None at once for all but gerstner_perlin
 
         jobs.append((name, step))
-        if s.gpu_displacement:
+        if s.gpu_displacement and name == "gerstner_perlin":
             def cpu_side(i, s=s):
                 t = 20.0 + i * DT
                 s.advance(t, DT)
@@ -72,6 +73,9 @@ def _jobs(n: int):
         if name == "spectrum":  # its two halves: the FFTs of a new time, the sampling at the grid
             jobs.append((f"{name} FFT step (fields at t)", lambda i, s=s: s.fields(30.0 + i * DT)))
             jobs.append((f"{name} sampling (surface)", lambda i, s=s: s.surface(x0, z0, s._now)))
+            # the texture path's CPU side (the default): the FFTs and the atlas copy, no sampling
+            jobs.append((f"{name} texture path (fields + cascade maps)",
+                         lambda i, s=s: s.cascade_maps(40.0 + i * DT)))
     return jobs
 
 

@@ -45,6 +45,7 @@ vec3 spectrum_position(vec2 x0) {
 
 // N = normalize(T x B), J = B.x T.z - T.x B.z from the sampled derivative fields (not the interpolant's):
 //   B = dP/dx0 = (1 + dDx/dx, deta/dx, dDx/dz),  T = dP/dz0 = (dDx/dz, deta/dz, 1 + dDz/dz)
+// (the compiler shares the cells of the two sums; measured: no faster written as one loop)
 void spectrum_frame(vec2 x0, out vec3 N, out float J) {
     float ex = cascade_sum(x0, 0).w;
     vec4 d = cascade_sum(x0, 1);
