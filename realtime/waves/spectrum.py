@@ -60,6 +60,10 @@ pass. ``max_amp`` is exact for the interpolant: a convex combination never excee
 maximum, so ``sum_i max |eta_i|`` on the grids of the current time bounds |y| (and likewise the
 horizontal offset).
 
+**GL texture path** (``waves.spectrum_path = "texture"``, the default): :meth:`SpectralOcean.cascade_maps`
+hands the same grids to GL, whose shaders sample this interpolant per vertex (displacement) and per
+pixel (normal, Jacobian); :mod:`realtime.waves.cascade_maps` holds its float32 numpy twin.
+
 Tileable: each cascade is periodic in its tile L_i. Seeded and deterministic; no time stepping.
 
 References
