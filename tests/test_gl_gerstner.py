@@ -26,24 +26,30 @@ def rest_grid(extent=120.0, centre=(-20.0, 35.0)):
     return (X.ravel().astype(np.float32).astype(np.float64), Z.ravel().astype(np.float32).astype(np.float64))
 
 
-def gpu_surface(renderer, waves: WaveSet, t: float, x0, z0) -> dict[str, np.ndarray]:
-    """Run the GerstnerPerlin vertex shader over the rest points and read its outputs back."""
+def transform_feedback(ctx, prog, x0, z0, floats: int) -> np.ndarray:
+    """Run the vertex shader of ``prog`` (a varyings-only program) over the rest points (x0, 0, z0) and
+    read back its ``floats`` captured outputs per point, (M, floats) float64."""
     import moderngl
 
-    ctx = renderer.ctx
-    prog = renderer.program("water_gp", varyings=VARYINGS, wave_count=len(waves))
-    renderer.write_wave_uniforms(prog, waves, t)
     rest = np.stack([x0, np.zeros_like(x0), z0], -1).astype(np.float32)
     vbo = ctx.buffer(rest.tobytes())
     # only the captured outputs stay active: the grid UVs are compiled out of this program
     vao = ctx.vertex_array(prog, [(vbo, "3f", "inRestPosition")])
-    out = ctx.buffer(reserve=len(x0) * 13 * 4)
+    out = ctx.buffer(reserve=len(x0) * floats * 4)
     ctx.simple_framebuffer((1, 1)).use()  # transform feedback needs a bound framebuffer
                                           # (docs/renderer-notes.md §10)
     vao.transform(out, mode=moderngl.POINTS, vertices=len(x0))
-    a = np.frombuffer(out.read(), np.float32).reshape(len(x0), 13).astype(np.float64)
+    a = np.frombuffer(out.read(), np.float32).reshape(len(x0), floats).astype(np.float64)
     for o in (vao, vbo, out):
         o.release()
+    return a
+
+
+def gpu_surface(renderer, waves: WaveSet, t: float, x0, z0) -> dict[str, np.ndarray]:
+    """Run the GerstnerPerlin vertex shader over the rest points and read its outputs back."""
+    prog = renderer.program("water_gp", varyings=VARYINGS, wave_count=len(waves))
+    renderer.write_wave_uniforms(prog, waves, t)
+    a = transform_feedback(renderer.ctx, prog, x0, z0, 13)
     return {"P": a[:, 0:3], "N": a[:, 3:6], "T": a[:, 6:9], "B": a[:, 9:12], "J": a[:, 12]}
 
 

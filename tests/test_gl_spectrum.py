@@ -40,25 +40,14 @@ def rest_grid(n=64, extent=700.0, centre=(-130.0, 260.0)):
 
 def gpu_surface(renderer, maps, x0, z0) -> dict[str, np.ndarray]:
     """Run the texture path's vertex shader over the rest points and read P, N, J back."""
-    import moderngl
-
     from realtime.gl.uniforms import TEXTURE_UNITS, cascade_defines
+    from tests.test_gl_gerstner import transform_feedback
 
-    ctx = renderer.ctx
     prog = renderer.program("water_fft", varyings=VARYINGS, defines=cascade_defines(maps))
-    tex = renderer._res.texture("cascades", maps.atlas, repeat_y=True)
-    tex.use(TEXTURE_UNITS["cascades"])
+    renderer._res.texture("cascades", maps.atlas, repeat_y=True).use(TEXTURE_UNITS["cascades"])
     prog["cascadeMaps"].value = TEXTURE_UNITS["cascades"]
     prog["cascade"].write(maps.uniforms().tobytes())
-    rest = np.stack([x0, np.zeros_like(x0), z0], -1).astype(np.float32)
-    vbo = ctx.buffer(rest.tobytes())
-    vao = ctx.vertex_array(prog, [(vbo, "3f", "inRestPosition")])
-    out = ctx.buffer(reserve=len(x0) * 7 * 4)
-    ctx.simple_framebuffer((1, 1)).use()  # transform feedback needs a bound framebuffer
-    vao.transform(out, mode=moderngl.POINTS, vertices=len(x0))
-    a = np.frombuffer(out.read(), np.float32).reshape(len(x0), 7).astype(np.float64)
-    for o in (vao, vbo, out):
-        o.release()
+    a = transform_feedback(renderer.ctx, prog, x0, z0, 7)
     return {"P": a[:, 0:3], "N": a[:, 3:6], "J": a[:, 6]}
 
 

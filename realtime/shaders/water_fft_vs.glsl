@@ -7,11 +7,7 @@
 in vec3 inRestPosition;  // (x0, 0, z0)
 in vec2 inGridUV;        // Frame.grid_uvs
 
-uniform mat4 mvp;
-uniform vec3 eyePositionW;
-uniform vec2 texCoordMulti;
-uniform vec2 uvOffset;
-uniform float fogDensity;
+#include "water_vs_uniforms.glsl"
 
 out vec3 vPositionW;
 out vec2 vRest;          // (x0, z0): where the fragment shader samples the cascades

@@ -9,11 +9,7 @@ in vec2 inGridUV;     // Frame.grid_uvs
 in float inFoamHeuristic;  // Frame.foam_heuristic = dot(up, N_vertex)
 in float inJacobian;       // Frame.jacobian
 
-uniform mat4 mvp;
-uniform vec3 eyePositionW;
-uniform vec2 texCoordMulti;  // ratio initial / current mesh step (x, z)
-uniform vec2 uvOffset;
-uniform float fogDensity;
+#include "water_vs_uniforms.glsl"
 
 out vec3 vPositionW;
 out vec3 vNormal;
