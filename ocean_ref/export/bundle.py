@@ -154,23 +154,27 @@ def _xml_header(meta: dict) -> str:
 
 
 _PYTHON_ONLY = """\
-This scene uses the BSDF plugin {plugins} of ocean-ref (the unbiased mix of water and foam,
-`ocean_ref/twin/foam_bsdf.py`). Mitsuba's built-in `blendbsdf` is not equivalent: its sampled and
-evaluated pdfs differ, which biases MIS, and its weight cannot be the product of the foam texture and
-the per-vertex `vertex_foam`. The plugin is registered by Python code, so load the scene from Python
-with ocean-ref installed (the `mitsuba` executable cannot load it):
+This scene uses the BSDF plugin(s) {plugins} of ocean-ref: `foamblend` is the unbiased mix of water
+and foam (`ocean_ref/twin/foam_bsdf.py`; Mitsuba's built-in `blendbsdf` is not equivalent: its sampled
+and evaluated pdfs differ, which biases MIS, and its weight cannot be the product of the foam texture
+and the per-vertex `vertex_foam`); `cascadenormal` shades the water with the spectral ocean's
+per-pixel normal from its cascade maps (`ocean_ref/twin/cascade_bsdf.py`, the atlas in `textures/`).
+The plugins are registered by Python code, so load the scene from Python with ocean-ref installed
+(the `mitsuba` executable cannot load it):
 
 ```python
 import mitsuba as mi
 mi.set_variant('llvm_ad_rgb')  # or cuda_ad_rgb, scalar_rgb
-from ocean_ref.twin import foam_bsdf
+from ocean_ref.twin import cascade_bsdf, foam_bsdf
 foam_bsdf.register(mi)  # once per variant, before load_file
+cascade_bsdf.register(mi)
 scene = mi.load_file('scene.xml')
 image = mi.render(scene, seed=0)
 mi.Bitmap(image).write('render.exr')
 ```
 
-For a file of built-in plugins only, export with `--set shading.foam="off"`.
+For a file of built-in plugins only, export with `--set shading.foam="off"` (and, for the spectral
+ocean, `--set waves.spectrum_path="mesh"`: normals per vertex).
 """
 
 _BUILTIN_ONLY = """\

@@ -39,6 +39,9 @@ Per term of the real-time model, what replaces it (docs/architecture.md, "fideli
   isotropic phase, inside a null-BSDF sphere around the eye and the water that is also the sensor's
   medium (docs/renderer-notes.md §6); rendered with ``volpath``. The sky beyond the sphere is reached
   unfogged.
+* the spectrum's per-pixel normals (texture path) -> the ``cascadenormal`` BSDF around the water
+  (:mod:`ocean_ref.twin.cascade_bsdf`): the cascade maps sampled at each hit's rest point as GL's
+  fragment shader does. The foam weight stays per vertex (from the same maps at the vertices).
 * GerstnerPerlin bump map -> a ``normalmap`` BSDF with the Frame's normal map, re-expressed in
   Mitsuba's (dp/du, n x dp/du, n) frame with the bumpyness baked in (see :func:`mitsuba_normal_map`).
   The sampled mirror direction is exactly the reflection about the contract's N' (tested to 5e-7);
@@ -54,11 +57,11 @@ import math
 import numpy as np
 
 from ..errors import RenderError
-from . import foam_bsdf
+from . import cascade_bsdf, foam_bsdf
 from .description import MeshData, instantiate
 from .description import ref as shared
 from .scene import camera_to_world, envmap_dict, sensor_dict, set_mesh_buffers, structure_key
-from .shading import foam_factor_per_vertex, uses_bump_map
+from .shading import foam_factor_per_vertex, uses_bump_map, uses_cascade_maps
 
 LN2 = math.log(2.0)
 EMITTER_GAP = 0.05  # m between the lowest trough and the deep-water emitter
@@ -187,7 +190,8 @@ def _shading_key(frame) -> tuple:
     sc = frame.scene
     d = sc.to_dict()
     return (structure_key(frame), str(d["shading"]), str(d["water"]), str(d["sun"]),
-            str(d["reference"]), frame.strategy, frame.normal_map is not None)
+            str(d["reference"]), frame.strategy, frame.normal_map is not None,
+            getattr(frame, "cascade_maps", None) is not None)
 
 
 def _same_env(a, b) -> bool:
@@ -206,6 +210,7 @@ class PhysicalScene:
         self.mi = mi
         self.sampler = sampler  # a Mitsuba sampler plugin (``ocean-ref bench compare`` measures others)
         foam_bsdf.register(mi)
+        cascade_bsdf.register(mi)
         if build:
             self._build(frame)
         else:
@@ -230,7 +235,9 @@ class PhysicalScene:
                      "foam": {"type": "diffuse", "reflectance": float(sh.foam_albedo)},
                      "foam_texture": tex,
                      "vertex_weight": {"type": "mesh_attribute", "name": "vertex_foam"}}
-        if uses_bump_map(frame):
+        if uses_cascade_maps(frame):  # the spectrum's texture path: its normal per hit, as GL per pixel
+            water = {**cascade_bsdf.properties(frame), "bsdf": water}
+        elif uses_bump_map(frame):
             scale = frame.shading.foam_tile / frame.scene.waves.normal_map_tile
             nm = {"type": "bitmap", "bitmap": mi.Bitmap(mitsuba_normal_map(frame)), "raw": True,
                   "filter_type": "bilinear", "wrap_mode": "repeat",
@@ -356,7 +363,9 @@ class PhysicalScene:
             self._build(frame)
             return False
         y_min = float(np.min(frame.positions[:, 1]))
+        # the cascade maps (a new atlas every time) live in the cascadenormal BSDF: rebuilt
         same = (_shading_key(frame) == self.key and y_min > self.floor_y
+                and getattr(frame, "cascade_maps", None) is None
                 and _same_env(frame.environment, self.frame.environment)
                 and (not self.fog or tuple(frame.camera.eye) == self.eye))
         if not same:

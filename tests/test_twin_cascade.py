@@ -1,0 +1,77 @@
+"""The physical twin of the spectrum's texture path: the ``cascadenormal`` BSDF (ocean_ref/twin/cascade_bsdf.py).
+
+A mirror inside it, sampled at the hits of every pixel's ray on a coarse mesh, must reflect about the
+cascade maps' normal at the hit's rest point (``uv * foam_tile``), the normal GL's fragment shader
+shades with; the export writes the atlas and the plugin so that a loaded scene renders.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.mitsuba
+
+
+def _hits_and_mirror(repo_root):
+    import mitsuba as mi
+
+    from ocean_ref.twin import cascade_bsdf
+    from ocean_ref.twin.scene import make_mesh
+    from ocean_ref.variant import set_variant
+    from realtime.ocean import build_frame
+    from realtime.scene import load_scene
+
+    set_variant("auto")
+    cascade_bsdf.register(mi)
+    fr = build_frame(load_scene(repo_root / "scenes" / "fft_storm.toml", ["mesh.resolution=32"]), t=1.0,
+                     size=(64, 36))
+    bsdf = mi.load_dict({**cascade_bsdf.properties(fr), "bsdf": {"type": "conductor", "material": "none"}})
+    scene = mi.load_dict({"type": "scene",
+                          "o": make_mesh(mi, "o", fr.positions, fr.indices, fr.normals, fr.uvs, {"bsdf": bsdf})})
+    d = fr.camera.pixel_rays().reshape(-1, 3).astype(np.float32)
+    E = np.broadcast_to(np.asarray(fr.camera.eye, np.float32), d.shape)
+    si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*E.T), mi.Vector3f(*d.T)))
+    bs, w = si.bsdf().sample(mi.BSDFContext(), si, mi.Float(np.full(len(d), 0.5, np.float32)),
+                             mi.Point2f(0.5, 0.5))
+    wo = np.array(si.to_world(bs.wo)).reshape(3, -1).T
+    uv = np.array(si.uv).reshape(2, -1).T
+    ok = np.array(si.is_valid()) & (np.array(w).reshape(3, -1)[0] > 0)
+    return fr, d.astype(np.float64), wo, uv, ok
+
+
+def test_a_mirror_inside_reflects_about_the_cascade_normal_at_the_rest_point(repo_root):
+    fr, d, wo, uv, ok = _hits_and_mirror(repo_root)
+    assert ok.mean() > 0.5
+    N = fr.cascade_maps.surface(*(uv * float(fr.shading.foam_tile)).T).normals.astype(np.float64)
+    h = wo - d
+    h /= np.linalg.norm(h, axis=1, keepdims=True)
+    err = np.linalg.norm(h[ok] - N[ok], axis=1)
+    assert np.percentile(err, 99) <= 1e-5 and err.max() <= 1e-4, (np.percentile(err, 99), err.max())
+    # the per-pixel normal is not the mesh's: the interpolated vertex normals of a 32^2 grid differ
+    assert np.median(np.linalg.norm(h[ok] - np.array([0.0, 1.0, 0.0]), axis=1)) > 10 * np.median(err)
+
+
+def test_the_export_carries_the_atlas_and_renders(repo_root, tmp_path):
+    import mitsuba as mi
+    from typer.testing import CliRunner
+
+    from ocean_ref.cli import app
+    from ocean_ref.twin import cascade_bsdf, foam_bsdf
+    from realtime.ocean import build_frame
+    from realtime.scene import load_scene
+
+    out = tmp_path / "exp"
+    r = CliRunner().invoke(app, ["export", str(repo_root / "scenes" / "fft_8ms.toml"), "--out", str(out),
+                                 "--size", "32x18", "--spp", "1", "--time", "2"])
+    assert r.exit_code == 0, r.output
+    xml = (out / "scene.xml").read_text()
+    assert 'type="cascadenormal"' in xml and "cascade_bsdf.register(mi)" in (out / "README.md").read_text()
+    fr = build_frame(load_scene(repo_root / "scenes" / "fft_8ms.toml"), t=2.0, size=(32, 18))
+    files = [p for p in (out / "textures").glob("*.exr") if np.array(mi.Bitmap(str(p))).shape[-1:] == (4,)]
+    assert len(files) == 1
+    np.testing.assert_array_equal(np.array(mi.Bitmap(str(files[0])), np.float32), fr.cascade_maps.atlas)
+    foam_bsdf.register(mi)
+    cascade_bsdf.register(mi)
+    img = np.array(mi.render(mi.load_file(str(out / "scene.xml")), seed=0, spp=2))
+    assert img.shape == (18, 32, 3) and np.isfinite(img).all() and img.mean() > 0.05
