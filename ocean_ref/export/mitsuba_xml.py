@@ -27,7 +27,8 @@ from ..twin import cascade_bsdf, foam_bsdf
 from ..twin.description import MeshData, mesh_of
 
 # plugins ocean-ref registers from Python, by name: the object type the XML writer needs for each
-PYTHON_PLUGINS = {foam_bsdf.PLUGIN_NAME: "BSDF", cascade_bsdf.PLUGIN_NAME: "BSDF"}
+PYTHON_PLUGINS = {foam_bsdf.PLUGIN_NAME: "BSDF", cascade_bsdf.PLUGIN_NAME: "BSDF",
+                  cascade_bsdf.FOAM_PLUGIN_NAME: "Texture"}
 
 MESH_DIR, TEXTURE_DIR = "meshes", "textures"
 

@@ -14,6 +14,10 @@ geometric surface is dropped).
 
 Properties: ``bsdf`` (nested), ``bitmap`` (an ``mi.Bitmap``) or ``filename`` (an EXR) holding the
 (C N) x (2 N) x 4 atlas, ``tiles`` (the tile sizes, comma-separated, metres) and ``uv_scale``.
+
+``cascadefoam`` (a texture, :func:`foam_weight`): the per-hit foam weight 1 - foamFactor from the
+same N and J, for ``foamblend``'s ``vertex_weight`` (GL's fragment shader takes the foam factor per
+pixel too): the contract's modes written once more in Dr.Jit, as ``foam.glsl`` writes them in GLSL.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 PLUGIN_NAME = "cascadenormal"
+FOAM_PLUGIN_NAME = "cascadefoam"  # the foam weight 1 - foamFactor per hit (a texture)
 _registered: set[str] = set()
 
 
@@ -33,6 +38,16 @@ def properties(frame) -> dict:
             "tiles": ",".join(repr(float(L)) for L in m.tiles), "uv_scale": float(frame.shading.foam_tile)}
 
 
+def foam_weight(frame) -> dict:
+    """The ``cascadefoam`` texture of ``frame``: foamblend's per-hit weight factor 1 - foamFactor from
+    the maps (the mode and parameters of the Frame's ``shading.foam``, not ``off``)."""
+    from realtime.shading_terms import FOAM
+
+    a = FOAM.arguments(frame)
+    return {**properties(frame), "type": FOAM_PLUGIN_NAME, "mode": str(frame.shading.foam),
+            "threshold": float(a["threshold"]), "breaking": bool(a["breaking"])}
+
+
 def register(mi) -> None:
     """Register :data:`PLUGIN_NAME` for the active variant (once per variant)."""
     variant = mi.variant()
@@ -42,10 +57,10 @@ def register(mi) -> None:
 
     from realtime.waves.cascade_maps import CascadeMaps
 
-    class CascadeNormal(mi.BSDF):
+    class Maps:
+        """The atlas as Dr.Jit data and the shader's sampling (module docstring), from plugin props."""
+
         def __init__(self, props):
-            mi.BSDF.__init__(self, props)
-            self.nested = props["bsdf"]
             if "bitmap" in props:
                 bmp = props["bitmap"]
             else:  # an export's scene.xml: the EXR beside it
@@ -62,8 +77,6 @@ def register(mi) -> None:
             self.jit = dr.is_jit_v(mi.Float)
             self.atlas = mi.Float(atlas.ravel()) if self.jit else atlas.ravel()
             self.uv_scale = float(props["uv_scale"])
-            self.m_components = [self.nested.flags()]
-            self.m_flags = self.nested.flags()
 
         def _texel(self, c, h, i, j, ch, active):
             idx = ((c * self.n + j) * self.width + 2 * i + h) * 4 + ch
@@ -71,8 +84,8 @@ def register(mi) -> None:
                 return float(self.atlas[int(idx)])
             return dr.gather(mi.Float, self.atlas, idx, active)
 
-        def normal(self, si, active):
-            """The world normal of the cascade maps at the hit's rest point (module docstring)."""
+        def frame(self, si, active):
+            """(world normal N, Jacobian J) of the cascade maps at the hit's rest point."""
             x0 = [si.uv.x * self.uv_scale, si.uv.y * self.uv_scale]
             mask = self.n - 1
             ex = mi.Float(0.0)
@@ -93,7 +106,19 @@ def register(mi) -> None:
                         d[k] += w * self._texel(c, 1, i, j, k, active)
             B = mi.Vector3f(d[1] + 1.0, ex, d[3])
             T = mi.Vector3f(d[3], d[0], d[2] + 1.0)
-            return dr.normalize(dr.cross(T, B))
+            return dr.normalize(dr.cross(T, B)), B.x * T.z - T.x * B.z
+
+    class CascadeNormal(mi.BSDF):
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.nested = props["bsdf"]
+            self.maps = Maps(props)
+            self.m_components = [self.nested.flags()]
+            self.m_flags = self.nested.flags()
+
+        def normal(self, si, active):
+            """The world normal of the cascade maps at the hit's rest point (module docstring)."""
+            return self.maps.frame(si, active)[0]
 
         def perturbed(self, si, active):
             n = self.normal(si, active)
@@ -135,7 +160,40 @@ def register(mi) -> None:
             pass
 
         def to_string(self):
-            return f"CascadeNormal[{len(self.cascade)} cascades, N = {self.n}]"
+            return f"CascadeNormal[{len(self.maps.cascade)} cascades, N = {self.maps.n}]"
+
+    class CascadeFoam(mi.Texture):
+        """1 - foamFactor per hit from the maps' N and J: the contract's FOAM modes
+        (realtime/shading_terms.py, foam.glsl) -- heuristic N.y (0 where J <= 0 with ``breaking``),
+        folding clamp(J / threshold, 0, 1)."""
+
+        def __init__(self, props):
+            mi.Texture.__init__(self, props)
+            self.maps = Maps(props)
+            self.mode = str(props["mode"])
+            self.threshold = float(props["threshold"])
+            self.breaking = bool(props["breaking"])
+
+        def eval_1(self, si, active=True):
+            N, J = self.maps.frame(si, active)
+            if self.mode == "folding":
+                ff = dr.clip(J / self.threshold, 0.0, 1.0)
+            else:
+                ff = dr.select(J <= 0.0, 0.0, N.y) if self.breaking else N.y
+            return dr.clip(1.0 - ff, 0.0, 1.0)
+
+        def eval(self, si, active=True):
+            return mi.Color3f(self.eval_1(si, active))
+
+        def mean(self):
+            return 0.5
+
+        def traverse(self, cb):
+            pass
+
+        def to_string(self):
+            return f"CascadeFoam[{self.mode}]"
 
     mi.register_bsdf(PLUGIN_NAME, lambda props: CascadeNormal(props))
+    mi.register_texture(FOAM_PLUGIN_NAME, lambda props: CascadeFoam(props))
     _registered.add(variant)

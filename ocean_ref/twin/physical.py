@@ -41,7 +41,7 @@ Per term of the real-time model, what replaces it (docs/architecture.md, "fideli
   unfogged.
 * the spectrum's per-pixel normals (texture path) -> the ``cascadenormal`` BSDF around the water
   (:mod:`ocean_ref.twin.cascade_bsdf`): the cascade maps sampled at each hit's rest point as GL's
-  fragment shader does. The foam weight stays per vertex (from the same maps at the vertices).
+  fragment shader does; the foam weight likewise per hit (``cascadefoam``).
 * GerstnerPerlin bump map -> a ``normalmap`` BSDF with the Frame's normal map, re-expressed in
   Mitsuba's (dp/du, n x dp/du, n) frame with the bumpyness baked in (see :func:`mitsuba_normal_map`).
   The sampled mirror direction is exactly the reflection about the contract's N' (tested to 5e-7);
@@ -234,7 +234,8 @@ class PhysicalScene:
             water = {"type": foam_bsdf.PLUGIN_NAME, "water": water,
                      "foam": {"type": "diffuse", "reflectance": float(sh.foam_albedo)},
                      "foam_texture": tex,
-                     "vertex_weight": {"type": "mesh_attribute", "name": "vertex_foam"}}
+                     "vertex_weight": (cascade_bsdf.foam_weight(frame) if uses_cascade_maps(frame) else
+                                       {"type": "mesh_attribute", "name": "vertex_foam"})}
         if uses_cascade_maps(frame):  # the spectrum's texture path: its normal per hit, as GL per pixel
             water = {**cascade_bsdf.properties(frame), "bsdf": water}
         elif uses_bump_map(frame):
