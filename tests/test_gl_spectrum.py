@@ -147,3 +147,26 @@ def test_the_mesh_path_stays_available(repo_root):
                                                               "mesh.resolution=16"])
     f = build_frame(sc, t=1.0, size=(32, 18))
     assert not f.gpu_displacement and f.cascade_maps is None
+
+
+def test_switching_programs_on_one_renderer_keeps_every_image(renderer, repo_root):
+    """The GerstnerPerlin and texture-path programs share the rest-grid buffer and all water programs
+    the index and UV buffers: a buffer reallocated by one mode must not leave another mode's vertex
+    array pointing at the old one (the sequence the bench and the golden tests ran in)."""
+    from realtime.gl import Renderer
+    from realtime.ocean import build_frame
+
+    def frame(strategy, res):
+        sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml",
+                        [f'waves.strategy="{strategy}"', f"mesh.resolution={res}", "waves.fft_size=32"])
+        return build_frame(sc, t=1.0, size=(64, 36))
+
+    seq = [("gerstner_perlin", 48), ("spectrum", 48), ("gerstner", 32), ("spectrum", 32),
+           ("gerstner_perlin", 32), ("gerstner", 48), ("spectrum", 48)]
+    frames = {k: frame(*k) for k in dict.fromkeys(seq)}
+    got = [renderer.render(frames[k]).rgb for k in seq]
+    for k, img in zip(seq, got, strict=True):
+        fresh = Renderer(renderer.ctx)
+        want = fresh.render(frames[k]).rgb
+        fresh.release()
+        np.testing.assert_array_equal(img, want, err_msg=str(k))

@@ -228,6 +228,10 @@ class Resources:
     def water_vao(self, mode: str, program, rebuild: bool):
         """The vertex array of ``mode`` for ``program``, rebuilt when ``rebuild`` (a buffer it reads was
         reallocated) or when it was built for another program."""
+        if rebuild:  # a reallocated buffer may be shared with another mode's array (rest, idx, guv)
+            for m in [m for m in self.vaos if m in VERTEX_INPUTS and m != mode]:
+                self.vaos.pop(m).release()
+                self.vao_program.pop(m, None)
         if rebuild or mode not in self.vaos or self.vao_program.get(mode) is not program:
             old = self.vaos.pop(mode, None)
             if old is not None:
