@@ -9,7 +9,7 @@ import pytest
 
 from ocean_ref.twin import Twin, render_reference
 from ocean_ref.twin.flat import flat_sea_frame, swell_frame
-from ocean_ref.twin.shading import sample_bilinear_repeat, uses_bump_map
+from ocean_ref.twin.shading import sample_bilinear_repeat, uses_bump_map, uses_cascade_maps
 from realtime.envmap import smooth_env
 from realtime.scene import SCHEMA, scene_from_dict
 from realtime.shading_terms import fresnel, fresnel_exact
@@ -169,5 +169,8 @@ def test_matched_agrees_with_realtime_exact_mode(name):
     # the steep Phong glint, where a last-bit difference in the hit moves the value). With the
     # GerstnerPerlin normal map 1e-3: float32 texture coordinates (GL) against float64 (here) tilt the bump
     # normal by ~1e-4, and pixels reflecting the sun of the map (2e4) amplify that; measured p99 3.9e-4.
+    # The spectrum's texture path is the same regime (normals per pixel from float32 rest points in GL,
+    # float64 here; beyond ~300 m a pixel spans many texels of the smallest cascade): measured p99
+    # 6.8e-4 (fft_8ms, its Phong glint on per-pixel normals) and 1.2e-4 (fft_storm).
     p99 = np.percentile(d.max(-1)[both], 99)
-    assert p99 <= (1e-3 if uses_bump_map(fr) else 1e-4), p99
+    assert p99 <= (1e-3 if uses_bump_map(fr) or uses_cascade_maps(fr) else 1e-4), p99
