@@ -1,4 +1,4 @@
-"""The physical twin of the spectrum's texture path: the ``cascadenormal`` BSDF (ocean_ref/twin/cascade_bsdf.py).
+"""The physical twin of the spectrum's texture path: ``cascadenormal`` (ocean_ref/twin/cascade_bsdf.py).
 
 A mirror inside it, sampled at the hits of every pixel's ray on a coarse mesh, must reflect about the
 cascade maps' normal at the hit's rest point (``uv * foam_tile``), the normal GL's fragment shader
@@ -29,8 +29,8 @@ def _hits_and_mirror(repo_root, foam="folding"):
                                 ["mesh.resolution=32", "shading.foam_threshold=0.9", f'shading.foam="{foam}"',
                                  'waves.steepness_mode="break"']), t=1.0, size=(64, 36))
     bsdf = mi.load_dict({**cascade_bsdf.properties(fr), "bsdf": {"type": "conductor", "material": "none"}})
-    scene = mi.load_dict({"type": "scene",
-                          "o": make_mesh(mi, "o", fr.positions, fr.indices, fr.normals, fr.uvs, {"bsdf": bsdf})})
+    mesh = make_mesh(mi, "o", fr.positions, fr.indices, fr.normals, fr.uvs, {"bsdf": bsdf})
+    scene = mi.load_dict({"type": "scene", "o": mesh})
     d = fr.camera.pixel_rays().reshape(-1, 3).astype(np.float32)
     E = np.broadcast_to(np.asarray(fr.camera.eye, np.float32), d.shape)
     si = scene.ray_intersect(mi.Ray3f(mi.Point3f(*E.T), mi.Vector3f(*d.T)))

@@ -140,9 +140,10 @@ def spectrum_lines(rows: list[dict]) -> list[str]:
         tex = next((w for w in rows if w["strategy"] == "spectrum" and w["size"] == size), None)
         mesh = next((w for w in rows if w["strategy"] == "spectrum/mesh" and w["size"] == size), None)
         if tex and mesh:
-            out.append(f"spectrum {size}: texture path / mesh path: draw {tex['draw_ms'] / mesh['draw_ms']:.2f}, "
-                       f"cpu {tex['cpu_ms'] / mesh['cpu_ms']:.2f}, upload {tex['upload_ms'] / mesh['upload_ms']:.2f}, "
-                       f"frame {tex['frame_ms'] / mesh['frame_ms']:.2f}")
+            r = {p: tex[f"{p}_ms"] / mesh[f"{p}_ms"] for p in ("draw", "cpu", "upload", "frame")}
+            out.append(f"spectrum {size}: texture path / mesh path: draw {r['draw']:.2f}, "
+                       f"cpu {r['cpu']:.2f}, "
+                       f"upload {r['upload']:.2f}, frame {r['frame']:.2f}")
     return out
 
 

@@ -49,7 +49,8 @@ same): per pixel with E = eye, P = interpolated world position, I = normalize(P 
 normalize(interpolated vertex normal) -- GerstnerPerlin: N' = normalize(bumpyness (T n.x + B n.y) + N n.z), T
 = dP/dz0 and B = dP/dx0 interpolated unnormalised, n from the normal map at uv * foam_tile / normal_map_tile;
 the spectrum's texture path: N and the Jacobian per pixel from the cascade maps at the interpolated rest
-point (realtime/waves/cascade_maps.py) --, cos = max(-dot(I, N), 0): colour = mix(fog_colour, mix(foam(uv), mix(deep, env(reflect(I, N)), F),
+point (realtime/waves/cascade_maps.py) --, cos = max(-dot(I, N), 0): colour = mix(fog_colour,
+mix(foam(uv), mix(deep, env(reflect(I, N)), F),
 foamFactor) + spec, fogFactor). The switchable terms (F, foamFactor, spec, fog), their modes, defines,
 uniforms and numpy references are declared once in :mod:`realtime.shading_terms`.
 

@@ -119,5 +119,6 @@ def write_wave_uniforms(prog, waves, t: float) -> None:
 
 def cascade_defines(maps) -> dict[str, int]:
     """The spectrum program's compile-time sizes: ``CASCADES`` (the unrolled loop over the cascades)
-    and ``FFT_SIZE`` (N, the wrap mask N - 1) of the Frame's :class:`~realtime.waves.cascade_maps.CascadeMaps`."""
+    and ``FFT_SIZE`` (N, the wrap mask N - 1) of the Frame's
+    :class:`~realtime.waves.cascade_maps.CascadeMaps`."""
     return {"CASCADES": int(maps.cascades), "FFT_SIZE": int(maps.n)}

@@ -75,7 +75,7 @@ class CascadeMaps:
         return len(self.tiles)
 
     def uniforms(self) -> np.ndarray:
-        """(C, 4) float32 ``(L, 1 / L, N / L, 0)``: what the shader's ``cascade[c]`` gets (and the twin uses)."""
+        """(C, 4) float32 ``(L, 1 / L, N / L, 0)``: the shader's ``cascade[c]`` (and the twin's values)."""
         L = np.asarray(self.tiles, np.float64)
         return np.stack([L, 1.0 / L, self.n / L, np.zeros_like(L)], -1).astype(np.float32)
 
