@@ -26,24 +26,30 @@ def rest_grid(extent=120.0, centre=(-20.0, 35.0)):
     return (X.ravel().astype(np.float32).astype(np.float64), Z.ravel().astype(np.float32).astype(np.float64))
 
 
-def gpu_surface(renderer, waves: WaveSet, t: float, x0, z0) -> dict[str, np.ndarray]:
-    """Run the GerstnerPerlin vertex shader over the rest points and read its outputs back."""
+def transform_feedback(ctx, prog, x0, z0, floats: int) -> np.ndarray:
+    """Run the vertex shader of ``prog`` (a varyings-only program) over the rest points (x0, 0, z0) and
+    read back its ``floats`` captured outputs per point, (M, floats) float64."""
     import moderngl
 
-    ctx = renderer.ctx
-    prog = renderer.program("water_gp", varyings=VARYINGS, wave_count=len(waves))
-    renderer.write_wave_uniforms(prog, waves, t)
     rest = np.stack([x0, np.zeros_like(x0), z0], -1).astype(np.float32)
     vbo = ctx.buffer(rest.tobytes())
     # only the captured outputs stay active: the grid UVs are compiled out of this program
     vao = ctx.vertex_array(prog, [(vbo, "3f", "inRestPosition")])
-    out = ctx.buffer(reserve=len(x0) * 13 * 4)
+    out = ctx.buffer(reserve=len(x0) * floats * 4)
     ctx.simple_framebuffer((1, 1)).use()  # transform feedback needs a bound framebuffer
                                           # (docs/renderer-notes.md §10)
     vao.transform(out, mode=moderngl.POINTS, vertices=len(x0))
-    a = np.frombuffer(out.read(), np.float32).reshape(len(x0), 13).astype(np.float64)
+    a = np.frombuffer(out.read(), np.float32).reshape(len(x0), floats).astype(np.float64)
     for o in (vao, vbo, out):
         o.release()
+    return a
+
+
+def gpu_surface(renderer, waves: WaveSet, t: float, x0, z0) -> dict[str, np.ndarray]:
+    """Run the GerstnerPerlin vertex shader over the rest points and read its outputs back."""
+    prog = renderer.program("water_gp", varyings=VARYINGS, wave_count=len(waves))
+    renderer.write_wave_uniforms(prog, waves, t)
+    a = transform_feedback(renderer.ctx, prog, x0, z0, 13)
     return {"P": a[:, 0:3], "N": a[:, 3:6], "T": a[:, 6:9], "B": a[:, 9:12], "J": a[:, 12]}
 
 
@@ -162,18 +168,25 @@ def test_gpu_displaced_image_equals_the_general_pair_fed_the_numpy_twin(renderer
 
 
 def test_the_frame_carries_the_strategys_gpu_displacement_and_the_renderer_follows_it(repo_root):
-    # Frame.gpu_displacement is the strategy's class flag (set where the Frame is built), and the flag --
-    # not the strategy's name -- picks the GL program and the twin's bump mapping
-    from ocean_ref.twin.shading import uses_bump_map
+    # Frame.gpu_displacement is the strategy's flag (set where the Frame is built), and the flag and the
+    # Frame's inputs -- not the strategy's name -- pick the GL program and the twin's per-pixel normals:
+    # the Gerstner waves and normal map (GerstnerPerlin), the cascade maps (the spectrum's texture path,
+    # waves.spectrum_path = "texture", the default) or the CPU mesh
+    from ocean_ref.twin.shading import uses_bump_map, uses_cascade_maps
     from realtime.gl.resources import water_mode
     from realtime.ocean import build_frame
     from realtime.scene import load_scene
-    from realtime.waves import STRATEGIES
+    from realtime.waves import STRATEGIES, make_strategy
 
-    sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml", ["mesh.resolution=8"])
-    for name, cls in STRATEGIES.items():
-        f = build_frame(sc, strategy=name, size=(32, 18))
-        assert f.gpu_displacement is cls.gpu_displacement, name
-        assert water_mode(f) == ("gp" if cls.gpu_displacement else "general")
-        assert uses_bump_map(f) == cls.gpu_displacement
-    assert STRATEGIES["gerstner_perlin"].gpu_displacement
+    for path in ("texture", "mesh"):
+        sc = load_scene(repo_root / "scenes" / "gerstner_perlin.toml",
+                        ["mesh.resolution=8", f'waves.spectrum_path="{path}"'])
+        for name in STRATEGIES:
+            gpu = make_strategy(name, sc.waves).gpu_displacement
+            f = build_frame(sc, strategy=name, size=(32, 18))
+            assert f.gpu_displacement is gpu, name
+            fft = name == "spectrum" and path == "texture"
+            assert gpu == (name == "gerstner_perlin" or fft), name
+            assert water_mode(f) == ("fft" if fft else "gp" if gpu else "general")
+            assert uses_bump_map(f) == (name == "gerstner_perlin")
+            assert uses_cascade_maps(f) == fft and (f.cascade_maps is not None) == fft
