@@ -51,7 +51,11 @@ TOL_FLOOR = 1e-7  # m, the horizontal tolerance of the inversion (float64)
 FIXED_POINT_STEPS = 1  # Crest-style fixed-point steps (the first guess) before Newton
 DAMPING_HALVINGS = 6  # a Newton step that does not reduce |P_h(x0) - x|_inf is halved up to 6 times
 ULPS = 16.0  # ... raised to ULPS x eps |x| for far points (eps of float64)
+TOL_FLOOR32 = 1e-6  # m, the fast kernels' horizontal tolerance in float32 (query_kernels.py)
+ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
+CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
+WORKERS = 2  # threads over the blocks (numpy's ufuncs release the GIL); the machine has 2 cores
 
 
 class QueryError(OceanError, ArithmeticError):
@@ -203,8 +207,37 @@ def velocity(strategy, x0, z0, t: float) -> np.ndarray:
     return (p1 - p0) / (2 * h)
 
 
+def kernel(strategy, t: float, *, with_velocity: bool = True):
+    """The fast evaluator (:mod:`realtime.query_kernels`) of ``strategy`` at ``t``, or None for the
+    strategies without one (flat water, Perlin noise: height fields, one evaluation of the exact
+    path). Sum-of-waves strategies (their current :meth:`wave_set`; GerstnerPerlin's exact Gerstner
+    sum) and the spectral ocean (its own grids of time t)."""
+    from .query_kernels import SpectrumKernel, WaveSumKernel
+
+    if hasattr(strategy, "cascades") and hasattr(strategy, "_grids"):
+        return SpectrumKernel(strategy, t, with_velocity=with_velocity)
+    w = strategy.wave_set()
+    if w is None:
+        return None
+    return WaveSumKernel(w, t, horizontal=bool(getattr(strategy, "moves_horizontally", False)),
+                         with_velocity=with_velocity)
+
+
+def fast_tol(kern, strategy, xz, tol=None) -> np.ndarray:
+    """Per-point horizontal tolerance (m) of a kernel's inversion: ``tol`` (default
+    :data:`TOL_FLOOR` in float64, :data:`TOL_FLOOR32` in float32), raised to :data:`ULPS` eps |x| for
+    far points (float64) or to :data:`ULPS32` eps32 H (float32: the residual ``u + D`` is a float32
+    sum of terms up to H = the strategy's horizontal offset bound)."""
+    if np.dtype(kern.dtype) == np.float64:
+        return np.maximum(TOL_FLOOR if tol is None else float(tol),
+                          ULPS * EPS * np.maximum(np.abs(xz).max(axis=1), 1.0))
+    floor = TOL_FLOOR32 if tol is None else float(tol)
+    eps32 = float(np.finfo(np.float32).eps)
+    return np.full(len(xz), max(floor, ULPS32 * eps32 * float(strategy.horizontal_offset)))
+
+
 def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity: bool = True,
-          strict: bool = True, exact: bool = True) -> QueryResult:
+          strict: bool = True, exact: bool = False, workers: int = WORKERS) -> QueryResult:
     """Height, normal and velocity of ``strategy``'s surface above the points ``xz`` (N, 2) at ``t``.
 
     Parameters
@@ -212,13 +245,16 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     strategy : a :class:`~realtime.waves.base.WaveStrategy` (its current waves).
     xz : (N, 2) horizontal points (x, z) in metres (a single (2,) point is accepted).
     t : time (s).
-    tol : horizontal tolerance (m), default ``1e-7`` (raised to 16 eps |x| far away).
+    tol : horizontal tolerance (m); default :func:`fast_tol` (1e-6 m, float32 kernels) or ``1e-7``
+        (the exact path and float64 strategies), raised far away or for large displacements.
     max_iter : iteration cap of the inversion.
     with_velocity : also compute the velocity (else zeros).
     strict : raise :class:`QueryError` when some point does not converge.
-    exact : evaluate the float64 twin (:func:`precise`, default); False evaluates the strategy as
-        it is (float32 on the per-frame path: ~4x faster for Gerstner, but each point only to the
-        float32 rounding of its position, ``ulp(|x|)`` times the slope, and tol is raised to 4 ulp).
+    exact : False (default): the strategy's fast kernel (:func:`kernel`; float32 waves with
+        float64 phases, the spectrum's own FFT grids); True: the float64 reference path (the
+        float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Strategies
+        without a kernel (flat, Perlin) always take the exact path.
+    workers : threads for the kernel's blocks of :data:`CHUNK` points.
 
     Raises
     ------
@@ -226,18 +262,137 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         Bad points (shape, NaN), or non-convergence with ``strict``.
     """
     xz = _as_points(xz)
-    if exact:
+    t = float(t)
+    kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
+    if kern is None:
         strategy = precise(strategy)
-    x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, float(t), tol=tol, max_iter=max_iter)
+        x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
+        v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
+    else:
+        tol_pts = fast_tol(kern, strategy, xz, tol)
+        x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
+        u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter, workers)
+        x0 = xz + u.T.astype(np.float64)
+        ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
         raise QueryError(f"height query did not converge at {bad.size} of {len(xz)} points within "
                          f"{max_iter} iterations (largest residual {res[bad].max():.3g} m at "
                          f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', t = {t:g} s)")
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    v = velocity(strategy, x0[:, 0], x0[:, 1], float(t)) if with_velocity else np.zeros((len(xz), 3))
+    v = np.zeros((len(xz), 3)) if v is None else v
     return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,
                        residual=res, converged=ok, iterations=it, tol=tol_pts)
 
 
-__all__ = ["QueryError", "QueryResult", "query", "invert", "velocity", "VELOCITY_STEP"]
+
+
+
+
+def _newton_step(kern, rows, r):
+    """``M^-1 r`` with M the kernel's 2x2 derivative of the horizontal map (r where |det M| ~ 0)."""
+    bx, bz, tx, tz = kern.jacobian(rows)
+    det = bx * tz - tx * bz
+    ok = np.abs(det) > 1e-6
+    det = np.where(ok, det, 1)
+    return np.where(ok, np.stack([(tz * r[0] - tx * r[1]) / det, (bx * r[1] - bz * r[0]) / det]), r)
+
+
+def solve(kern, x, z, tol, max_iter: int):
+    """Damped Newton on the offsets u = x0 - x of a :mod:`realtime.query_kernels` kernel.
+
+    Returns (u (2, N) in the kernel's dtype, rows (K, N) at the rest points x + u, residual (N,),
+    iterations). Starts at u = 0; each step ``u <- u - M^-1 r``, ``r = u + D(x + u)``, is halved up
+    to :data:`DAMPING_HALVINGS` times where it does not reduce ``|r|_inf``. Converged points keep
+    their rest point (their step is 0, so re-evaluating them changes nothing) and leave the working
+    set once half of it has converged.
+    """
+    from .query_kernels import Workspace
+
+    ws = Workspace()
+    ctx = kern.prepare(x, z)
+    rows = kern.evaluate(ctx, None, ws)
+    N = len(x)
+    u = np.zeros((2, N), kern.dtype)
+    res = np.zeros(N)
+    if not kern.horizontal:
+        return u, rows, res, 0
+    idx = None  # None: the working set is every point (no copies)
+    ua, ra, ta, ca = u, rows, tol, ctx
+    d = kern.displacement(ra)
+    r = np.stack(d)
+    rmax = np.abs(r).max(axis=0)
+    it = 0
+    while True:
+        open_ = rmax > ta
+        n_open = int(np.count_nonzero(open_))
+        if n_open == 0 or it >= max_iter:
+            break
+        if 2 * n_open < open_.size:  # compact: write the converged points back, keep the open ones
+            if idx is None:
+                idx = np.arange(N)
+            done = ~open_
+            u[:, idx[done]], rows[:, idx[done]], res[idx[done]] = ua[:, done], ra[:, done], rmax[done]
+            idx = idx[open_]
+            ua, ra, ta, ca, r, rmax = (v[..., open_] for v in (ua, ra, ta, ca, r, rmax))
+            open_ = np.ones(idx.size, bool)
+        it += 1
+        step = _newton_step(kern, ra, r)
+        step *= open_  # the converged points stay where they are
+        u1 = ua - step
+        r1_rows = kern.evaluate(ca, u1, ws)
+        d = kern.displacement(r1_rows)
+        r1 = np.stack([u1[0] + d[0], u1[1] + d[1]])
+        r1max = np.abs(r1).max(axis=0)
+        for _ in range(DAMPING_HALVINGS):  # where the surface folds (J < 0) or |det M| ~ 0
+            worse = np.flatnonzero((r1max >= rmax) & open_)
+            if worse.size == 0:
+                break
+            step[:, worse] *= 0.5
+            u1[:, worse] = ua[:, worse] - step[:, worse]
+            rw = kern.evaluate(ca[..., worse], u1[:, worse], ws)
+            r1_rows[:, worse] = rw
+            dw = kern.displacement(rw)
+            r1[:, worse] = np.stack([u1[0, worse] + dw[0], u1[1, worse] + dw[1]])
+            r1max[worse] = np.abs(r1[:, worse]).max(axis=0)
+        ua, ra, r, rmax = u1, r1_rows, r1, r1max
+    if idx is None:
+        return ua, ra, rmax.astype(np.float64), it
+    u[:, idx], rows[:, idx], res[idx] = ua, ra, rmax
+    return u, rows, res, it
+
+
+_POOL = None
+
+
+def _pool():
+    global _POOL
+    if _POOL is None:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="ocean-query")
+    return _POOL
+
+
+def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
+    """:func:`solve` and the kernel's answer over blocks of :data:`CHUNK` points, on ``workers`` threads.
+
+    Returns (u (2, N), positions (N, 3), normals (N, 3) unnormalised, velocity (N, 3) or None,
+    residual (N,), iterations (the most any block used))."""
+    N = len(x)
+    blocks = [slice(i, min(i + CHUNK, N)) for i in range(0, N, CHUNK)]
+
+    def work(b):
+        u, rows, res, it = solve(kern, x[b], z[b], tol[b], max_iter)
+        return (u, *kern.answer(x[b], z[b], u, rows), res, it)
+
+    parts = list(_pool().map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
+    if len(parts) == 1:
+        return parts[0]
+    u, pos, nrm, vel, res, it = zip(*parts, strict=True)
+    return (np.concatenate(u, axis=1), np.concatenate(pos), np.concatenate(nrm),
+            None if vel[0] is None else np.concatenate(vel), np.concatenate(res), max(it))
+
+
+__all__ = ["QueryError", "QueryResult", "query", "kernel", "invert", "solve", "solve_blocks", "velocity",
+           "VELOCITY_STEP"]
