@@ -71,6 +71,7 @@ References
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import scipy.fft
@@ -180,6 +181,7 @@ class SpectralOcean(WaveStrategy):
         m = np.fft.fftfreq(n, 1.0 / n)
         inside = np.abs(m) < BAND_FRACTION * n / 2  # |k| < BAND_FRACTION pi N / L <=> |m| < BAND_FRACTION N / 2
         self.rows = np.flatnonzero(inside)  # the rows m_z that can hold modes
+        self._empty_rows = np.flatnonzero(~inside)
         for c in self.cascades:
             assert not c.keep[~inside].any() and not c.keep[:, ~inside].any()
             r, col = np.divmod(c.sel, n)
@@ -222,6 +224,7 @@ class SpectralOcean(WaveStrategy):
     def _grids(self, t: float) -> np.ndarray:
         """(cascades, N, N, 8): the fields point-major, as the sampling reads them."""
         if self._fields[0] != float(t):
+            self._fields = (None, None)  # drop the cache first: its buffer can then be reused
             spec = self._spectra(len(FIELDS) // 2, lambda c: c.packed_sel * c.h(t)[None])
             self._fields = (float(t), self._real_pairs(spec))
         return self._fields[1]
@@ -233,6 +236,7 @@ class SpectralOcean(WaveStrategy):
                 d = c.dh_dt(t)
                 return np.stack([c.packed_sel[0] * d, c.f_dz_sel * d])  # (vy + i vx), (vz + i 0)
 
+            self._velocities = (None, None)
             self._velocities = (float(t), self._real_pairs(self._spectra(2, pairs)))
         return self._velocities[1]
 
@@ -259,17 +263,24 @@ class SpectralOcean(WaveStrategy):
         part = scipy.fft.ifft(spec, axis=2, norm="forward", workers=FFT_WORKERS)
         key = ("rows", P)
         full = self._buffers.get(key)
-        if full is None:
+        # the transform runs in place in a buffer kept between frames (a fresh 6 MB array each frame
+        # costs its page faults, ~1-2 ms); only where no one holds the fields of an earlier time
+        # (a view of it: the reference count counts the dict, this name and the call's argument)
+        if full is None or sys.getrefcount(full) > 3:
             full = self._buffers[key] = np.zeros((C, n, n, P), self.cdtype)
+        else:
+            full[:, self._empty_rows] = 0  # the rows without modes (the last output is still there)
         full[:, self.rows] = part
-        out = scipy.fft.ifft(full, axis=1, norm="forward", workers=FFT_WORKERS)
+        out = scipy.fft.ifft(full, axis=1, norm="forward", workers=FFT_WORKERS, overwrite_x=True)
         return out.view(self.dtype).reshape(C, n, n, 2 * P)
 
     # ------------------------------------------------------------------------------------------------
     def _weights(self, x0: np.ndarray, z0: np.ndarray) -> scipy.sparse.csr_matrix:
         """Sparse (M, cascades N^2) bilinear weights with wrap-around (module docstring); the cell
         coordinates are formed in float64, so far-away rest points keep their sub-cell position.
-        Work buffers are kept per M (fresh multi-megabyte arrays every frame cost page faults)."""
+        Work buffers are kept per M (fresh multi-megabyte arrays every frame cost page faults), and
+        the matrix of the last rest points is reused when they come again unchanged (a camera at
+        rest: the projected grid is the same every frame; ~40 % of the sampling)."""
         n, C, M = self.n, len(self.cascades), len(x0)
         itype = np.int64 if C * n * n >= 2**31 or 4 * C * M >= 2**31 else np.int32
         key = ("weights", M)
@@ -282,6 +293,8 @@ class SpectralOcean(WaveStrategy):
                 idx_t=np.empty((M, 4 * C), itype), data_t=np.empty((M, 4 * C), self.dtype),
                 indptr=np.arange(0, 4 * C * M + 1, 4 * C, dtype=itype))
         b = self._buffers[key]
+        if b.get("W") is not None and np.array_equal(b["x0"], x0) and np.array_equal(b["z0"], z0):
+            return b["W"]  # the rest points of the last call (a camera at rest): the same weights
         u, fu = b["u"], b["fu"]
         i0, i1, j0, j1 = b["cell"]
         au, av, bu, bv = b["frac"]
@@ -318,8 +331,10 @@ class SpectralOcean(WaveStrategy):
             np.multiply(au, av, out=data[r + 3])
         b["idx_t"][:] = b["idx"].T  # CSR rows: per point, per cascade its four corners
         b["data_t"][:] = b["data"].T
-        return scipy.sparse.csr_matrix((b["data_t"].reshape(-1), b["idx_t"].reshape(-1), b["indptr"]),
-                                       shape=(M, C * n * n))
+        b["W"] = scipy.sparse.csr_matrix((b["data_t"].reshape(-1), b["idx_t"].reshape(-1), b["indptr"]),
+                                         shape=(M, C * n * n))
+        b["x0"], b["z0"] = np.array(x0, copy=True), np.array(z0, copy=True)
+        return b["W"]
 
     def _sample(self, grids: np.ndarray, W) -> np.ndarray:
         """(M, F) sum over cascades of the bilinear samples of grids (cascades, N, N, F)."""
@@ -334,7 +349,7 @@ class SpectralOcean(WaveStrategy):
         x0 = np.ascontiguousarray(np.asarray(x0, self.dtype).reshape(-1))
         z0 = np.ascontiguousarray(np.asarray(z0, self.dtype).reshape(-1))
         s = self._sample(self._grids(t), self._weights(x0, z0))
-        eta, dx, dz, ex, ez, dxx, dzz, dxz = (s[:, i] for i in range(8))
+        eta, dx, dz, ex, ez, dxx, dzz, dxz = np.ascontiguousarray(s.T)  # field-major: unit strides
         one = self.dtype.type(1)
         bx, by, bz = dxx + one, ex, dxz  # B = dP/dx0
         tx, ty, tz = dxz, ez, dzz + one  # T = dP/dz0
