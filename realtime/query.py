@@ -294,6 +294,9 @@ def _newton_step(kern, rows, r):
     bx, bz, tx, tz = kern.jacobian(rows)
     det = bx * tz - tx * bz
     ok = np.abs(det) > 1e-6
+    if ok.all():
+        inv = 1 / det
+        return np.stack([(tz * r[0] - tx * r[1]) * inv, (bx * r[1] - bz * r[0]) * inv])
     det = np.where(ok, det, 1)
     return np.where(ok, np.stack([(tz * r[0] - tx * r[1]) / det, (bx * r[1] - bz * r[0]) / det]), r)
 
@@ -338,7 +341,8 @@ def solve(kern, x, z, tol, max_iter: int):
             open_ = np.ones(idx.size, bool)
         it += 1
         step = _newton_step(kern, ra, r)
-        step *= open_  # the converged points stay where they are
+        if n_open < open_.size:
+            step *= open_  # the converged points stay where they are
         u1 = ua - step
         r1_rows = kern.evaluate(ca, u1, ws)
         d = kern.displacement(r1_rows)

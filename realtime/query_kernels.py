@@ -250,15 +250,22 @@ class SpectrumKernel:
         return rows[1].real + 1, rows[1].imag, rows[2].real, rows[2].imag + 1
 
     def answer(self, x, z, u, rows):
+        """(positions (N, 3), unnormalised normals (N, 3), velocity (N, 3) or None) in float64; the
+        fields are combined in the grids' dtype, like the mesh's, the positions in float64."""
         corners = self._corners(self.prepare(x, z), u)
-        (eta, ex), (ez, dxx), (dzz, dxz) = ((v.real.astype(np.float64), v.imag.astype(np.float64))
-                                            for v in (self._gather(p, corners, False)[0] for p in self.rest))
+        (eta, ex), (ez, dxx), (dzz, dxz) = ((v.real, v.imag) for v in
+                                            (self._gather(p, corners, False)[0] for p in self.rest))
         d = rows[0] if self.horizontal else self._gather(self.disp, corners, False)[0]
-        dx, dz = d.real.astype(np.float64), d.imag.astype(np.float64)
-        bx, by, bz = dxx + 1, ex, dxz  # B = dP/dx0 and T = dP/dz0 from the interpolated
-        tx, ty, tz = dxz, ez, dzz + 1  # derivative fields, as the mesh's normals are made
-        pos = np.stack([x + u[0] + dx, eta, z + u[1] + dz], -1)
-        nrm = np.stack([ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx], -1)
+        one = self.dtype.type(1)
+        bx, by, bz = dxx + one, ex, dxz  # B = dP/dx0 and T = dP/dz0 from the interpolated
+        tx, ty, tz = dxz, ez, dzz + one  # derivative fields, as the mesh's normals are made
+        nrm = np.stack([ty * bz - tz * by, tz * bx - tx * bz, tx * by - ty * bx], -1).astype(np.float64)
+        pos = np.empty((len(x), 3))
+        pos[:, 0] = d.real
+        pos[:, 0] += x + u[0]
+        pos[:, 1] = eta
+        pos[:, 2] = d.imag
+        pos[:, 2] += z + u[1]
         vel = None
         if self.vel is not None:
             v1, v2 = (self._gather(p, corners, False)[0] for p in self.vel)
