@@ -55,6 +55,7 @@ TOL_FLOOR32 = 1e-6  # m, the fast kernels' horizontal tolerance in float32 (quer
 ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
+STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
 WORKERS = 2  # threads over the blocks (numpy's ufuncs release the GIL); the machine has 2 cores
 
 
@@ -301,11 +302,12 @@ def _newton_step(kern, rows, r):
     return np.where(ok, np.stack([(tz * r[0] - tx * r[1]) / det, (bx * r[1] - bz * r[0]) / det]), r)
 
 
-def solve(kern, x, z, tol, max_iter: int):
+def solve(kern, x, z, tol, max_iter: int, u0=None):
     """Damped Newton on the offsets u = x0 - x of a :mod:`realtime.query_kernels` kernel.
 
     Returns (u (2, N) in the kernel's dtype, rows (K, N) at the rest points x + u, residual (N,),
-    iterations). Starts at u = 0; each step ``u <- u - M^-1 r``, ``r = u + D(x + u)``, is halved up
+    iterations). Starts at u = 0 (or ``u0``); each step ``u <- u - M^-1 r``, ``r = u + D(x + u)``, is
+    halved up
     to :data:`DAMPING_HALVINGS` times where it does not reduce ``|r|_inf``. Converged points keep
     their rest point (their step is 0, so re-evaluating them changes nothing) and leave the working
     set once half of it has converged.
@@ -314,16 +316,16 @@ def solve(kern, x, z, tol, max_iter: int):
 
     ws = Workspace()
     ctx = kern.prepare(x, z)
-    rows = kern.evaluate(ctx, None, ws)
     N = len(x)
-    u = np.zeros((2, N), kern.dtype)
+    u = np.zeros((2, N), kern.dtype) if u0 is None else np.array(u0, kern.dtype)
+    rows = kern.evaluate(ctx, None if u0 is None else u, ws)
     res = np.zeros(N)
     if not kern.horizontal:
         return u, rows, res, 0
     idx = None  # None: the working set is every point (no copies)
     ua, ra, ta, ca = u, rows, tol, ctx
     d = kern.displacement(ra)
-    r = np.stack(d)
+    r = np.stack([u[0] + d[0], u[1] + d[1]])
     rmax = np.abs(r).max(axis=0)
     it = 0
     while True:
@@ -378,16 +380,39 @@ def _pool():
     return _POOL
 
 
+def restarts(offset: float, n_bad: int):
+    """Starting offsets u0 for the points where Newton from u = 0 did not converge: a 5 x 5 grid over
+    the square ``|u| <= offset`` (every rest point lies in it), nearest to 0 first."""
+    if n_bad == 0 or not offset > 0:
+        return []
+    g = np.linspace(-1.0, 1.0, 5) * float(offset)
+    pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    pts = pts[np.argsort(np.hypot(pts[:, 0], pts[:, 1]), kind="stable")][1:]  # 0 was the first try
+    return list(pts)
+
+
 def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
     """:func:`solve` and the kernel's answer over blocks of :data:`CHUNK` points, on ``workers`` threads.
 
     Returns (u (2, N), positions (N, 3), normals (N, 3) unnormalised, velocity (N, 3) or None,
     residual (N,), iterations (the most any block used))."""
     N = len(x)
-    blocks = [slice(i, min(i + CHUNK, N)) for i in range(0, N, CHUNK)]
+    blocks = [slice(i, min(i + CHUNK, N)) for i in range(0, N, CHUNK)] or [slice(0, 0)]
+
+    cap = min(max_iter, STALL_ITER)  # Newton converges within a few steps or has stalled (a fold)
 
     def work(b):
-        u, rows, res, it = solve(kern, x[b], z[b], tol[b], max_iter)
+        u, rows, res, it = solve(kern, x[b], z[b], tol[b], cap)
+        bad = np.flatnonzero(res > tol[b])
+        for start in restarts(kern.offset, bad.size):  # where Newton from u = 0 stalled (folds)
+            if bad.size == 0:
+                break
+            xb, zb, tb = x[b][bad], z[b][bad], tol[b][bad]
+            u1, rows1, res1, it1 = solve(kern, xb, zb, tb, cap, np.repeat(start[:, None], bad.size, 1))
+            won = res1 < res[bad]
+            u[:, bad[won]], rows[:, bad[won]], res[bad[won]] = u1[:, won], rows1[:, won], res1[won]
+            it = max(it, it1)
+            bad = bad[res[bad] > tb]
         return (u, *kern.answer(x[b], z[b], u, rows), res, it)
 
     parts = list(_pool().map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))

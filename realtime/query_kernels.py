@@ -107,6 +107,7 @@ class WaveSumKernel:
         self.Wc = np.array([rows[k][cos] for k in c_rows], np.float32).reshape(len(c_rows), n)
         self.with_velocity = with_velocity
         self.accuracy = (4 + n) * EPS32 * float(np.sum(np.abs(a)))  # |dy| bound, module docstring
+        self.offset = float(np.sum(np.abs(a))) if self.horizontal else 0.0  # |x - x0| <= sum a
 
     def prepare(self, x, z) -> np.ndarray:
         """Per-point context: the reduced phases theta0 (n, N) float32."""
@@ -192,6 +193,7 @@ class SpectrumKernel:
             self.vel = [pair(v, 0, 1), pair(v, 2, 3)]
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
+        self.offset = float(strategy.horizontal_offset)  # sum_c max(|Dx_c|, |Dz_c|) on the grids
 
     def prepare(self, x, z):
         return np.stack([x, z])

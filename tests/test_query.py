@@ -113,3 +113,100 @@ def test_query_command():
     assert r.exit_code == 2 and "--at: expected x,z" in r.output
     r = CliRunner().invoke(app, ["query", str(SCENES / "gerstner.toml"), "--at", "1,2", "--time", "-1"])
     assert r.exit_code == 2
+
+
+# ---------------------------------------------------------------------------------------------------
+# The fast kernels (realtime/query_kernels.py) against the float64 reference path (exact=True)
+
+FAR = 5000.0  # m: points this far out keep their phase (float64 reduction) and sub-cell position
+
+
+def _points(n, seed=7):
+    xz = np.random.default_rng(seed).uniform(-150.0, 150.0, (n, 2))
+    xz[: n // 10] += FAR
+    return xz
+
+
+@pytest.mark.parametrize("name", ["sines", "gerstner", "gerstner_perlin", "spectrum"])
+def test_fast_kernels_equal_the_float64_reference(name):
+    """Heights within the float32 error budget of the kernels, the same rest points (the same root of
+    x0 + D(x0) = x), normals and velocities alike; and the fast path really is another computation."""
+    from realtime.query import kernel
+
+    sc = scene(name)
+    s = make_strategy(name, sc.waves)
+    s.advance(0.0, 0.0)
+    s.advance(4.0, 4.0)
+    xz = _points(3000)
+    q = query(s, xz, 4.0)
+    r = query(s, xz, 4.0, exact=True)
+    assert q.converged.all() and r.converged.all()
+    k = kernel(s, 4.0)
+    slope = float(np.max(np.hypot(r.normal[:, 0], r.normal[:, 2]) / r.normal[:, 1]))
+    if name == "spectrum":
+        # complex64 vs complex128 FFT of the same modes: <= 16 eps32 (max|eta| + offset) per field
+        budget = 16 * np.finfo(np.float32).eps * (s.max_amp + s.horizontal_offset)
+    else:
+        budget = k.accuracy  # (4 + n) eps32 sum a (query_kernels.py)
+    budget += slope * (q.tol.max() + r.tol.max())  # where each inversion stopped
+    dh = np.abs(q.height - r.height)
+    assert 0.0 < dh.max() <= budget, (dh.max(), budget)
+    assert np.abs(q.rest - r.rest).max() <= 1e-4
+    assert np.einsum("ij,ij->i", q.normal, r.normal).min() > 1 - 1e-9
+    vscale = np.abs(r.velocity).max()
+    assert np.abs(q.velocity - r.velocity).max() <= 1e-5 * vscale
+
+
+def _folding(name, sets):
+    sc = scene_from_dict({"waves": {"strategy": name, **sets}, "mesh": {"resolution": 64}}, base_dir=SCENES)
+    s = make_strategy(name, sc.waves)
+    s.advance(0.0, 0.0)
+    s.advance(5.0, 5.0)
+    twin = make_strategy(name, sc.waves, dtype=np.float64)
+    twin.advance(0.0, 0.0)
+    twin.advance(5.0, 5.0)
+    rng = np.random.default_rng(3)
+    x0, z0 = rng.uniform(-100.0, 100.0, (2, 40000))
+    surf = twin.surface(x0, z0, 5.0)
+    J = np.asarray(surf.jacobian)
+    return s, twin, np.asarray(surf.positions)[:, [0, 2]], J
+
+
+@pytest.mark.parametrize("name, sets", [
+    ("gerstner", {"steepness_mode": "break", "amplitude": 1.5}),  # sum k a = 2.4: loops over 3 %
+    # a young storm sea (20 m/s, 50 km of fetch), lambda = 2, small tiles: J < 0 at ~1e-4 of the points
+    ("spectrum", {"spectrum": "jonswap", "wind_speed": 20.0, "fetch": 50.0, "choppiness": 2.0,
+                  "fft_size": 64, "tile_sizes": [20.0, 4.0, 1.0]}),
+])
+def test_inversion_converges_on_steep_seas_and_at_folds(name, sets):
+    """Points above folds (J < 0: several rest points land on x) and around them: damped Newton
+    finds a rest point whose float64 image is x to the tolerance (checked independently on the
+    float64 twin) and the surface there is the query's answer."""
+    s, twin, P, J = _folding(name, sets)
+    from realtime.query import STALL_ITER, kernel
+
+    fold = J < 0
+    assert fold.sum() >= 2, "the scene must fold somewhere"
+    xz = np.concatenate([P[fold], P[J < 0.2][:3000], P[:2000]])  # at, near and away from folds
+    q = query(s, xz, 5.0)
+    assert q.converged.all() and q.iterations <= STALL_ITER  # from u = 0 or from a restart
+    img = np.asarray(twin.surface(q.rest[:, 0], q.rest[:, 1], 5.0).positions)
+    # float32 grids / waves against the float64 twin (the budgets of test_fast_kernels_...)
+    slack = 16 * np.finfo(np.float32).eps * (s.max_amp + s.horizontal_offset) + kernel(s, 5.0).accuracy
+    assert np.abs(img[:, [0, 2]] - xz).max() <= q.tol.max() + slack
+    assert np.abs(img[:, 1] - q.height).max() <= slack + 1e-6
+
+
+def test_query_points_in_blocks_and_threads_agree():
+    """Blocks of CHUNK points on 2 threads give the answers of one thread, point for point."""
+    import realtime.query as Q
+
+    s = make_strategy("gerstner", scene("gerstner").waves)
+    s.advance(0.0, 0.0)
+    xz = _points(Q.CHUNK + 1234)
+    a = query(s, xz, 1.5)
+    b = query(s, xz, 1.5, workers=1)
+    np.testing.assert_array_equal(a.height, b.height)
+    np.testing.assert_array_equal(a.rest, b.rest)
+    e = query(s, np.zeros((0, 2)), 1.5)
+    assert e.height.shape == (0,) and e.converged.all()

@@ -9,9 +9,12 @@ grid size) and the numpy vertex-shader twin (``surface``, needed for the Frame).
 Figures are medians over frames and over rounds; the baseline, one ``np.sin`` over the same float32
 grid, is timed in every round next to the strategies, and each row gives its ratio to it, so runs
 on a busy or a different machine compare. The spectrum (default: 256² FFT, 3 cascades) is also
-given as a ratio to Gerstner (8 waves) in CPU time, split into its FFT step and its sampling; the
-height queries (:mod:`realtime.query`, 1e5 random points within 200 m, float64) as a ratio to one FFT
-step measured in the same rounds. Run with ``ocean-ref bench strategies`` (``--quick``:
+given as a ratio to Gerstner (8 waves) in CPU and wall time, split into its FFT step and its
+sampling, and on a moving grid (new rest points every frame: the bilinear weights rebuilt; the
+static grid reuses them, as a camera at rest does); the height queries (:mod:`realtime.query`, 1e5
+random points within 200 m: the fast kernels on 2 threads and on 1, and the float64 reference
+``exact=True``) as a ratio to one FFT step measured in the same rounds, in CPU time (the threads'
+time summed) and in wall time. Run with ``ocean-ref bench strategies`` (``--quick``:
 fewer rounds and frames).
 """
 
@@ -72,6 +75,15 @@ def _jobs(n: int):
         if name == "spectrum":  # its two halves: the FFTs of a new time, the sampling at the grid
             jobs.append((f"{name} FFT step (fields at t)", lambda i, s=s: s.fields(30.0 + i * DT)))
             jobs.append((f"{name} sampling (surface)", lambda i, s=s: s.surface(x0, z0, s._now)))
+            # a moving camera: the projected grid's rest points change every frame (weights rebuilt)
+            x1 = x0 + np.float32(0.01)
+
+            def moving(i, s=s, grids=(x0, x1)):
+                t = 40.0 + i * DT
+                s.advance(t, DT)
+                s.surface(grids[i & 1], z0, t)
+
+            jobs.append((f"{name} moving grid (weights rebuilt)", moving))
     return jobs
 
 
@@ -80,7 +92,10 @@ QUERY_POINTS = 100_000
 
 def _query_jobs():
     """(row name, callable(i)): height queries at QUERY_POINTS random points within 200 m, next to
-    one FFT step of the spectrum (the query's reference cost)."""
+    one FFT step of the spectrum (the query's reference cost). The fast kernels on the default 2
+    threads and on 1, and the float64 reference path (``exact=True``); the spectrum's queries at the
+    time of its last FFT step (the frame's grids, as a game asks during a frame) and at a new time
+    (which costs that FFT step first)."""
     from realtime.query import query
 
     xz = np.random.default_rng(0).uniform(-200.0, 200.0, (QUERY_POINTS, 2))
@@ -88,15 +103,21 @@ def _query_jobs():
     jobs = []
     for name in ("sines", "gerstner", "spectrum"):
         s = make_strategy(name, w)
-        s.advance(0.0, DT)
-        query(s, xz[:10], 0.0)  # builds the float64 twin once
+        s.advance(10.0, DT)
+        query(s, xz[:10], 10.0, exact=True)  # builds the float64 twin once
+        t_of = (lambda i: 10.0) if name == "spectrum" else (lambda i: 10.0 + i * DT)
         jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (height + normal)",
-                     lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False)))
-        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (float32, exact=False)",
-                     lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False, exact=False)))
+                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False)))
+        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (1 thread)",
+                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False, workers=1)))
         if name == "spectrum":
             jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (+ velocity)",
-                         lambda i, s=s: query(s, xz, 10.0 + i * DT)))
+                         lambda i, s=s: query(s, xz, 10.0)))
+            jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (new time: + FFT step)",
+                         lambda i, s=s: query(s, xz, 20.0 + i * DT, with_velocity=False)))
+        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (exact=True, float64)",
+                     lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False, exact=True)))
+        if name == "spectrum":
             jobs.append(("spectrum FFT step (fields at t)", lambda i, s=s: s.fields(30.0 + i * DT)))
     return jobs
 
@@ -128,9 +149,11 @@ def main(quick: bool = False) -> dict:
         for name, fn in _query_jobs():
             per.setdefault(name, []).append(_frames_ms(fn, max(3, frames // 6)))
     fft = float(np.median([c for _, c in per["spectrum FFT step (fields at t)"]]))
+    fft_wall = float(np.median([w for w, _ in per["spectrum FFT step (fields at t)"]]))
     results["query"] = {name: {"ms": float(np.median([w for w, _ in v])),
                                "cpu_ms": float(np.median([c for _, c in v])),
-                               "x_fft_step": float(np.median([c for _, c in v])) / fft}
+                               "x_fft_step": float(np.median([c for _, c in v])) / fft,
+                               "x_fft_step_wall": float(np.median([w for w, _ in v])) / fft_wall}
                         for name, v in per.items()}
     load = (load_before, os.getloadavg()[0])
     results["loadavg_1min"] = {"before": load[0], "after": load[1], "cpus": os.cpu_count()}
@@ -146,14 +169,19 @@ def main(quick: bool = False) -> dict:
             print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f} "
                   f"{r['cpu_ms']:8.3f}")
     for size in ("128x128", "256x256"):
-        sp, ge = results[size]["spectrum"], results[size]["gerstner"]
-        results[size]["spectrum"]["x_gerstner_cpu"] = sp["cpu_ms"] / ge["cpu_ms"]
-        print(f"{size}: spectrum ({Waves().fft_size}^2 FFT, {Waves().cascades} cascades) = "
-              f"{sp['cpu_ms'] / ge['cpu_ms']:.2f} x gerstner ({Waves().wave_count} waves) in CPU time; "
-              f"{sp['cpu_ms']:.1f} ms CPU per step (target <= 12 ms)")
-    print(f"{'query':>8} {'row':<48} {'ms':>9} {'cpu ms':>10} {'x FFT step':>11}")
+        ge = results[size]["gerstner"]
+        for row in ("spectrum", "spectrum moving grid (weights rebuilt)"):
+            sp = results[size][row]
+            sp["x_gerstner_cpu"] = sp["cpu_ms"] / ge["cpu_ms"]
+            sp["x_gerstner"] = sp["ms"] / ge["ms"]
+            print(f"{size}: {row} ({Waves().fft_size}^2 FFT, {Waves().cascades} cascades) = "
+                  f"{sp['x_gerstner_cpu']:.2f} x gerstner ({Waves().wave_count} waves) in CPU time, "
+                  f"{sp['x_gerstner']:.2f} x in wall time; {sp['cpu_ms']:.1f} ms CPU, {sp['ms']:.1f} ms "
+                  f"wall per step (target <= 12 ms)")
+    print(f"{'query':>8} {'row':<56} {'ms':>9} {'cpu ms':>10} {'x FFT step':>11} {'(wall)':>7}")
     for name, r in results["query"].items():
-        print(f"{'':>8} {name:<48} {r['ms']:9.3f} {r['cpu_ms']:10.3f} {r['x_fft_step']:11.2f}")
+        print(f"{'':>8} {name:<56} {r['ms']:9.3f} {r['cpu_ms']:10.3f} {r['x_fft_step']:11.2f} "
+              f"{r['x_fft_step_wall']:7.2f}")
     return results
 
 
