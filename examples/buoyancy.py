@@ -58,8 +58,8 @@ def simulate(scene_path: Path, *, duration: float, dt: float, length: float = 12
     out = np.zeros((n + 1, 5))
     def water(t):
         ocean.advance(t)  # life-cycle strategies move on; the spectrum is closed form in t
-        # the float32 surface the renderer draws (exact=False: the FFT in complex64, ~2x faster)
-        return ocean.query(corners, t, with_velocity=False, exact=False).height
+        # the fast kernel (the default): the float32 FFT grids of the surface the renderer draws
+        return ocean.query(corners, t, with_velocity=False).height
 
     eta = water(0.0)
     z, theta = eta.mean(), float(s @ eta / (s @ s))  # start at rest in the hydrostatic equilibrium

@@ -5,34 +5,44 @@ The surface of a strategy is a map from rest points to displaced points, ``P(x0,
 point lies above the horizontal point (x, z)? For height fields (flat, perlin, sines; spectrum with
 ``choppiness = 0``) the rest point is (x, z) itself. Where the surface also moves sideways (Gerstner,
 GerstnerPerlin, choppy spectrum) the rest point x0 solves ``x0 + D(x0, t) = x`` with D the horizontal
-displacement, found as Crest does by the fixed-point iteration::
+displacement.
 
-    x0 <- x - D(x0)          (start x0 = x)
+**Fast path** (default, :func:`solve`, :func:`solve_blocks`): the strategy's kernel
+(:mod:`realtime.query_kernels`: float32 waves with float64 phases for the wave sums, the spectrum's
+own FFT grids of the time asked) and Newton on the offset ``u = x0 - x`` from ``u = 0``::
 
-which contracts where ``|dD/dx0| < 1`` (Gerstner's steepness cap ``sum k a <= Q < 1`` makes it a
-contraction everywhere), but only linearly, at rate up to Q. After :data:`FIXED_POINT_STEPS` such
-steps the points still outside the tolerance take Newton steps ``x0 <- x0 - M^-1 (P_h(x0) - x)``
-with the 2x2 derivative ``M = [B.x T.x; B.z T.z]`` of the horizontal map that every Surface carries
-(quadratic convergence where J > 0; also where a strongly choppy fixed point oscillates), damped:
-a step that does not reduce the residual is halved up to :data:`DAMPING_HALVINGS` times (needed
-where a choppy spectrum folds, J < 0: there several rest points land on x, and the one reached from
-x0 = x is returned).
-**Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, ``tol = max(1e-7 m, 16 eps |x|)``
-(float64 eps). Points that do not meet it within ``max_iter`` iterations are reported
+    u <- u - M^-1 r,   r = u + D(x + u),   M = [B.x T.x; B.z T.z] = I + dD/dx0
+
+with the analytic derivative M of the horizontal map (of the bilinear interpolant itself for the
+spectrum), so the rest point converges quadratically (3-4 steps to 1e-6 m on the shipped seas; Crest's
+fixed-point iteration ``x0 <- x - D(x0)`` converges only linearly, at rate up to ``|dD/dx0|``). A step
+that does not reduce ``|r|_inf`` is halved up to :data:`DAMPING_HALVINGS` times (where the surface
+folds, J < 0, several rest points land on x, and |det M| ~ 0 nearby); points still open after
+:data:`STALL_ITER` steps start again from a 5 x 5 grid of offsets within the displacement bound
+(:func:`restarts`: Gerstner loops with ``steepness_mode = break`` trap Newton from u = 0 at ~1 % of
+their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache) over
+:data:`WORKERS` threads (numpy's ufuncs release the GIL).
+**Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, :func:`fast_tol`: 1e-6 m in
+float32, raised to ``4 eps32 H`` for large displacements (H the strategy's horizontal offset bound:
+the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for float64 strategies.
+The float32 error of the answers is stated in :mod:`realtime.query_kernels` (``(4 + n) eps32 sum a`` for
+n waves) and tested against the reference path (``tests/test_query.py``).
+
+**Reference path** (``exact=True``, :func:`invert`; also every strategy without a kernel: flat water,
+Perlin noise): the strategy's own ``surface`` evaluated in float64 (:func:`precise`: the same waves;
+for GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates), one fixed-point step
+(:data:`FIXED_POINT_STEPS`) then damped Newton, to ``tol = max(1e-7 m, 16 eps |x|)``.
+
+Points that do not meet the tolerance within ``max_iter`` iterations (per start) are reported
 (:attr:`QueryResult.converged`; :func:`query` raises :class:`QueryError` unless ``strict=False``),
-never returned silently.
-
-The query evaluates the strategy's own ``surface`` in float64 (:func:`precise`: the same waves; for
-GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates). The Frame's mesh is the
-float32 rendering of that surface, so the two agree at the mesh vertices to the float32 rounding of
-the vertices (``ulp(|x|) / 2`` times the slope, and the twin's phase rounding): <= 1e-5 m for meshes
-within ~100 m of the origin (``tests/test_query.py``).
+never returned silently. Both paths agree with the Frame's float32 mesh at its vertices to <= 1e-5 m
+for meshes within ~100 m of the origin (``ulp(|x|) / 2`` times the slope is the mesh's own rounding).
 
 **Velocity** is the time derivative of the displaced position at the fixed rest point (the water
 particle's velocity in the Lagrangian strategies): analytic for the wave-set strategies (sines:
 ``dy/dt = -sum a omega cos(theta)``; Gerstner and GerstnerPerlin: ``dx/dt = sum a omega D.x
 cos(theta)``, ``dy/dt = sum a omega sin(theta)``, ``dz/dt = sum a omega D.z cos(theta)``, theta =
-k D.x0 - omega t + phi, in float64) and for the spectrum (its velocity fields); a central difference
+k D.x0 - omega t + phi) and for the spectrum (its velocity fields); a central difference
 ``(P(t + h) - P(t - h)) / 2h``, h = :data:`VELOCITY_STEP`, for Perlin noise (truncation
 ``~ (omega h)^2 / 6`` relative; < 1e-7 for its time scales); 0 for flat water. The wave set of the
 life-cycle strategies is the current one (its fading over t is not differentiated).

@@ -11,24 +11,24 @@ horizontal map, and the values the answer is assembled from. The inversion itsel
 phase ``theta_i = k_i D_i.x0 - omega_i t + phi_i`` is split as ``theta_i(x + u) = theta0_i(x) + k_i
 D_i.u``: ``theta0`` is formed once per query in float64 and reduced to ``[-pi, pi]`` (far points
 keep their phase), the iterations then work in float32 with ``|u| <= sum a`` (float32 ``sin``/``cos``
-are SIMD-vectorised in numpy, ~30x faster than float64 on this machine). Error of a term ``a sin
-theta``: the float32 rounding of the reduced phase (<= ulp(pi) / 2 = 1.2e-7 rad) and of ``k D.u``
-(<= 2 ulp(k |u|)), numpy's float32 sin/cos (< 2 ulp of 1), and the float32 sum of the n terms
-(<= n eps32 sum a): in all ``|dy| <= (4 + n) eps32 sum_i a_i`` (eps32 = 1.19e-7; 1.3e-6 m for the
-default 8 waves with sum a = 3.6 m), which :attr:`WaveSumKernel.accuracy` states and the query's
-tolerance respects. The rows are ``W @ [sin theta; cos theta]`` with the strategy's own weights
-(:func:`realtime.waves.gerstner.gerstner_weights`), velocities included when asked.
+are SIMD-vectorised in numpy: 0.6 ns per value against 17 ns in float64 on this machine). Error of a
+term ``a sin theta``: the float32 rounding of the reduced phase (<= ulp(pi) / 2 = 1.2e-7 rad) and of
+``k D.u`` (<= 2 ulp(k |u|)), numpy's float32 sin/cos (< 2 ulp of 1), and the float32 sum of the n
+terms (<= n eps32 sum a): in all ``|dy| <= (4 + n) eps32 sum_i a_i`` (:attr:`WaveSumKernel.accuracy`;
+eps32 = 1.19e-7: 5.1e-6 m for the default 8 waves with sum a = 3.6 m; measured 7e-7 m). The rows are
+``W @ [sin theta; cos theta]`` with the strategy's own weights
+(:func:`realtime.waves.gerstner.gerstner_weights`), velocities included when asked, as two einsum
+products (every row weights only sines or only cosines).
 
 **Spectrum** :class:`SpectrumKernel`. The strategy's own grids of the time asked (the FFT step of the
 frame, cached by the strategy: nothing is re-summed) are sampled bilinearly with wrap-around, as
-:meth:`realtime.waves.spectrum.SpectralOcean.surface` does, by flat-index gathers (``np.take``) of
-the fields the step needs: the iterations gather the pair (Dx, Dz) of the four corners of every
-cascade (one 8-byte item per corner: the pair viewed as one word) and take the derivative ``M`` of
-the *interpolant itself* (the corner differences), so Newton converges quadratically inside a cell;
-the answer gathers eta and the five derivative fields once at the converged rest points, and the
-normal is made from the interpolated derivative fields, like the mesh's. Points are visited in
-the order of their cell in the first cascade (a 16-bit radix sort): random points then gather from
-neighbouring memory.
+:meth:`realtime.waves.spectrum.SpectralOcean.surface` does, by flat-index gathers (``np.take``): a
+pair of fields is one complex item, and each cascade's grid is padded periodically to (N + 1)^2, so
+the four corners of a cell are four gathers at fixed offsets of one index. The iterations gather the
+pair (Dx, Dz) and take the derivative ``M`` of the *interpolant itself* (its corner differences), so
+Newton converges quadratically inside a cell; the answer gathers (eta, eta_x), (eta_z, dDx/dx),
+(dDz/dz, dDx/dz) once at the converged rest points, and the normal is made from the interpolated
+derivative fields, like the mesh's.
 """
 
 from __future__ import annotations

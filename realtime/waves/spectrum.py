@@ -44,7 +44,11 @@ cascade go two to a complex transform (a real field's Hermitian spectrum times 1
 i: the real and imaginary parts of the inverse transform are the two fields), one batched
 ``scipy.fft.ifft2(..., workers=2)`` of 4 x cascades grids, complex64 on the per-frame path
 (complex128 with ``dtype=np.float64``). Measured on the 2-core machine for 12 transforms of 256^2:
-numpy.fft 22 ms CPU, scipy.fft 1 worker 5.7 ms, 2 workers 4.1 ms (pyfftw is not installed).
+numpy.fft 22 ms CPU, scipy.fft 1 worker 5.7 ms, 2 workers 4.1 ms (pyfftw is not installed); numpy
+2.4's fft (complex64, ``out=``) 17-18 ms CPU against scipy's 3.2-4.2 ms in the same run (load 5-7).
+The second (z) pass runs in place (``overwrite_x``) in a buffer kept between frames: a fresh 6 MB
+output each frame cost 1-2 ms more; the buffer is only reused while no one holds the fields of an
+earlier time (its reference count), so :meth:`SpectralOcean.fields` of a past t never changes.
 
 **Interpolation.** The projected grid's rest points are not the FFT grid, so each cascade's periodic
 fields are sampled at (x0, z0) by bilinear interpolation with wrap-around (what a GPU's linear
@@ -56,7 +60,7 @@ oblique mode is off by at most the sum of its two axes' errors). The
 interpolated normals come from the interpolated derivative fields (not from differentiating the
 interpolant), like a normal texture. The four weights of every point and cascade form one sparse
 matrix (12 entries per row), whose product with the stacked fields of all cascades sums them in one
-pass. ``max_amp`` is exact for the interpolant: a convex combination never exceeds the grid's
+pass; the matrix of the last rest points is reused while they come again unchanged (a camera at rest). ``max_amp`` is exact for the interpolant: a convex combination never exceeds the grid's
 maximum, so ``sum_i max |eta_i|`` on the grids of the current time bounds |y| (and likewise the
 horizontal offset).
 
