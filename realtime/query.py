@@ -225,7 +225,7 @@ def kernel(strategy, t: float, *, with_velocity: bool = True):
     sum) and the spectral ocean (its own grids of time t)."""
     from .query_kernels import SpectrumKernel, WaveSumKernel
 
-    if hasattr(strategy, "cascades") and hasattr(strategy, "_grids"):
+    if hasattr(strategy, "cascades") and hasattr(strategy, "fields"):
         return SpectrumKernel(strategy, t, with_velocity=with_velocity)
     w = strategy.wave_set()
     if w is None:
@@ -289,7 +289,8 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         bad = np.flatnonzero(~ok)
         raise QueryError(f"height query did not converge at {bad.size} of {len(xz)} points within "
                          f"{max_iter} iterations (largest residual {res[bad].max():.3g} m at "
-                         f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', t = {t:g} s)")
+                         f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
+                         f"t = {t:g} s)")
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
     v = np.zeros((len(xz), 3)) if v is None else v
     return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,

@@ -166,31 +166,31 @@ class SpectrumKernel:
     complex item (``a + i b``), so one gather and one complex multiply-add serve both."""
 
     def __init__(self, strategy, t: float, *, with_velocity: bool):
-        grids = strategy._grids(t)  # (C, N, N, 8): eta, dx, dz, eta_x, eta_z, dx_x, dz_z, dx_z
-        self.dtype = grids.dtype
+        f = strategy.fields(t)  # (C, 8, N, N): eta, dx, dz, eta_x, eta_z, dx_x, dz_z, dx_z (cached)
+        self.dtype = f.dtype
         self.cdtype = np.dtype(np.complex64 if self.dtype == np.float32 else np.complex128)
-        C, n = grids.shape[0], grids.shape[1]
+        C, n = f.shape[0], f.shape[2]
         self.n, self.C, self.row = n, C, n + 1
         self.scale = np.array([n / c.tile for c in strategy.cascades])[:, None]  # cells per metre
         self.base = (np.arange(C) * (n + 1) ** 2)[:, None]
 
-        def pair(f, a, b):
-            """Fields a, b as one complex table of the C grids, each padded periodically to
+        def pair(a, b):
+            """Fields a, b (C, N, N) as one complex table of the C grids, each padded periodically to
             (N + 1)^2 so that the corners (i + 1, j + 1) of a cell need no wrap-around."""
             g = np.empty((C, n + 1, n + 1), self.cdtype)
-            g.real[:, :n, :n] = f[..., a]
-            g.imag[:, :n, :n] = f[..., b]
+            g.real[:, :n, :n] = a
+            g.imag[:, :n, :n] = b
             g[:, n, :n] = g[:, 0, :n]
             g[:, :, n] = g[:, :, 0]
             return g.reshape(-1)
 
         # (dx, dz) for the iterations; (eta, eta_x), (eta_z, dx_x), (dz_z, dx_z) for the answer
-        self.disp = pair(grids, 1, 2)
-        self.rest = [pair(grids, 0, 3), pair(grids, 4, 5), pair(grids, 6, 7)]
+        self.disp = pair(f[:, 1], f[:, 2])
+        self.rest = [pair(f[:, 0], f[:, 3]), pair(f[:, 4], f[:, 5]), pair(f[:, 6], f[:, 7])]
         self.vel = None
         if with_velocity:  # (vy, vx), (vz, 0)
             v = strategy.velocity_fields(t)
-            self.vel = [pair(v, 0, 1), pair(v, 2, 3)]
+            self.vel = [pair(v[..., 0], v[..., 1]), pair(v[..., 2], v[..., 3])]
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
         self.offset = float(strategy.horizontal_offset)  # sum_c max(|Dx_c|, |Dz_c|) on the grids

@@ -60,7 +60,8 @@ oblique mode is off by at most the sum of its two axes' errors). The
 interpolated normals come from the interpolated derivative fields (not from differentiating the
 interpolant), like a normal texture. The four weights of every point and cascade form one sparse
 matrix (12 entries per row), whose product with the stacked fields of all cascades sums them in one
-pass; the matrix of the last rest points is reused while they come again unchanged (a camera at rest). ``max_amp`` is exact for the interpolant: a convex combination never exceeds the grid's
+pass; the matrix of the last rest points is reused while they come again unchanged (a camera at
+rest). ``max_amp`` is exact for the interpolant: a convex combination never exceeds the grid's
 maximum, so ``sum_i max |eta_i|`` on the grids of the current time bounds |y| (and likewise the
 horizontal offset).
 
