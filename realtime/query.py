@@ -234,17 +234,17 @@ def kernel(strategy, t: float, *, with_velocity: bool = True):
                          with_velocity=with_velocity)
 
 
-def fast_tol(kern, strategy, xz, tol=None) -> np.ndarray:
+def fast_tol(kern, xz, tol=None) -> np.ndarray:
     """Per-point horizontal tolerance (m) of a kernel's inversion: ``tol`` (default
     :data:`TOL_FLOOR` in float64, :data:`TOL_FLOOR32` in float32), raised to :data:`ULPS` eps |x| for
     far points (float64) or to :data:`ULPS32` eps32 H (float32: the residual ``u + D`` is a float32
-    sum of terms up to H = the strategy's horizontal offset bound)."""
+    sum of terms up to H = ``kern.offset``, the bound on the horizontal displacement at t)."""
     if np.dtype(kern.dtype) == np.float64:
         return np.maximum(TOL_FLOOR if tol is None else float(tol),
                           ULPS * EPS * np.maximum(np.abs(xz).max(axis=1), 1.0))
     floor = TOL_FLOOR32 if tol is None else float(tol)
     eps32 = float(np.finfo(np.float32).eps)
-    return np.full(len(xz), max(floor, ULPS32 * eps32 * float(strategy.horizontal_offset)))
+    return np.full(len(xz), max(floor, ULPS32 * eps32 * kern.offset))
 
 
 def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity: bool = True,
@@ -258,7 +258,7 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     t : time (s).
     tol : horizontal tolerance (m); default :func:`fast_tol` (1e-6 m, float32 kernels) or ``1e-7``
         (the exact path and float64 strategies), raised far away or for large displacements.
-    max_iter : iteration cap of the inversion.
+    max_iter : iteration cap of the inversion (the fast path: per start, at most :data:`STALL_ITER`).
     with_velocity : also compute the velocity (else zeros).
     strict : raise :class:`QueryError` when some point does not converge.
     exact : False (default): the strategy's fast kernel (:func:`kernel`; float32 waves with
@@ -280,15 +280,19 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
         v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
     else:
-        tol_pts = fast_tol(kern, strategy, xz, tol)
+        tol_pts = fast_tol(kern, xz, tol)
         x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
         u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter, workers)
         x0 = xz + u.T.astype(np.float64)
         ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
+        within = f"{max_iter} iterations"
+        if kern is not None:
+            starts = 1 + len(restarts(kern.offset, 1))
+            within = f"{min(max_iter, STALL_ITER)} iterations from each of {starts} starts"
         raise QueryError(f"height query did not converge at {bad.size} of {len(xz)} points within "
-                         f"{max_iter} iterations (largest residual {res[bad].max():.3g} m at "
+                         f"{within} (largest residual {res[bad].max():.3g} m at "
                          f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
                          f"t = {t:g} s)")
     n = n / np.linalg.norm(n, axis=1, keepdims=True)

@@ -193,7 +193,8 @@ class SpectrumKernel:
             self.vel = [pair(v[..., 0], v[..., 1]), pair(v[..., 2], v[..., 3])]
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
-        self.offset = float(strategy.horizontal_offset)  # sum_c max(|Dx_c|, |Dz_c|) on the grids
+        d = self.disp.reshape(C, -1)  # the strategy's horizontal_offset, on the grids of time t
+        self.offset = float(np.sum(np.maximum(np.abs(d.real).max(axis=1), np.abs(d.imag).max(axis=1))))
 
     def prepare(self, x, z):
         return np.stack([x, z])
