@@ -20,8 +20,8 @@ that does not reduce ``|r|_inf`` is halved up to :data:`DAMPING_HALVINGS` times 
 folds, J < 0, several rest points land on x, and |det M| ~ 0 nearby); points still open after
 :data:`STALL_ITER` steps start again from a 5 x 5 grid of offsets within the displacement bound
 (:func:`restarts`: Gerstner loops with ``steepness_mode = break`` trap Newton from u = 0 at ~1 % of
-their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache) over
-:data:`WORKERS` threads (numpy's ufuncs release the GIL).
+their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on
+``workers`` threads (numpy's ufuncs release the GIL; default :data:`WORKERS`).
 **Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, :func:`fast_tol`: 1e-6 m in
 float32, raised to ``4 eps32 H`` for large displacements (H the strategy's horizontal offset bound:
 the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for float64 strategies.
@@ -66,7 +66,8 @@ ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
 STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
-WORKERS = 2  # threads over the blocks (numpy's ufuncs release the GIL); the machine has 2 cores
+WORKERS = 1  # threads over the blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
+# time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
 
 class QueryError(OceanError, ArithmeticError):
@@ -383,16 +384,16 @@ def solve(kern, x, z, tol, max_iter: int, u0=None):
     return u, rows, res, it
 
 
-_POOL = None
+_POOLS: dict = {}
 
 
-def _pool():
-    global _POOL
-    if _POOL is None:
+def _pool(workers: int):
+    """A thread pool of ``workers`` threads, made once per size."""
+    if workers not in _POOLS:
         from concurrent.futures import ThreadPoolExecutor
 
-        _POOL = ThreadPoolExecutor(WORKERS, thread_name_prefix="ocean-query")
-    return _POOL
+        _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="ocean-query")
+    return _POOLS[workers]
 
 
 def restarts(offset: float, n_bad: int):
@@ -430,7 +431,7 @@ def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
             bad = bad[res[bad] > tb]
         return (u, *kern.answer(x[b], z[b], u, rows), res, it)
 
-    parts = list(_pool().map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
+    parts = list(_pool(workers).map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
     if len(parts) == 1:
         return parts[0]
     u, pos, nrm, vel, res, it = zip(*parts, strict=True)

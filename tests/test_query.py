@@ -204,7 +204,7 @@ def test_query_points_in_blocks_and_threads_agree():
     s = make_strategy("gerstner", scene("gerstner").waves)
     s.advance(0.0, 0.0)
     xz = _points(Q.CHUNK + 1234)
-    a = query(s, xz, 1.5)
+    a = query(s, xz, 1.5, workers=2)
     b = query(s, xz, 1.5, workers=1)
     np.testing.assert_array_equal(a.height, b.height)
     np.testing.assert_array_equal(a.rest, b.rest)

@@ -12,7 +12,7 @@ on a busy or a different machine compare. The spectrum (default: 256² FFT, 3 ca
 given as a ratio to Gerstner (8 waves) in CPU and wall time, split into its FFT step and its
 sampling, and on a moving grid (new rest points every frame: the bilinear weights rebuilt; the
 static grid reuses them, as a camera at rest does); the height queries (:mod:`realtime.query`, 1e5
-random points within 200 m: the fast kernels on 2 threads and on 1, and the float64 reference
+random points within 200 m: the fast kernels on 1 thread (the default) and on 2, and the float64 reference
 ``exact=True``) as a ratio to one FFT step measured in the same rounds, in CPU time (the threads'
 time summed) and in wall time. Run with ``ocean-ref bench strategies`` (``--quick``:
 fewer rounds and frames).
@@ -92,8 +92,8 @@ QUERY_POINTS = 100_000
 
 def _query_jobs():
     """(row name, callable(i)): height queries at QUERY_POINTS random points within 200 m, next to
-    one FFT step of the spectrum (the query's reference cost). The fast kernels on the default 2
-    threads and on 1, and the float64 reference path (``exact=True``); the spectrum's queries at the
+    one FFT step of the spectrum (the query's reference cost). The fast kernels on the default 1
+    thread and on 2, and the float64 reference path (``exact=True``); the spectrum's queries at the
     time of its last FFT step (the frame's grids, as a game asks during a frame) and at a new time
     (which costs that FFT step first)."""
     from realtime.query import query
@@ -108,8 +108,8 @@ def _query_jobs():
         t_of = (lambda i: 10.0) if name == "spectrum" else (lambda i: 10.0 + i * DT)
         jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (height + normal)",
                      lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False)))
-        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (1 thread)",
-                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False, workers=1)))
+        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (2 threads)",
+                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False, workers=2)))
         if name == "spectrum":
             jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (+ velocity)",
                          lambda i, s=s: query(s, xz, 10.0)))
