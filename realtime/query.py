@@ -5,34 +5,44 @@ The surface of a strategy is a map from rest points to displaced points, ``P(x0,
 point lies above the horizontal point (x, z)? For height fields (flat, perlin, sines; spectrum with
 ``choppiness = 0``) the rest point is (x, z) itself. Where the surface also moves sideways (Gerstner,
 GerstnerPerlin, choppy spectrum) the rest point x0 solves ``x0 + D(x0, t) = x`` with D the horizontal
-displacement, found as Crest does by the fixed-point iteration::
+displacement.
 
-    x0 <- x - D(x0)          (start x0 = x)
+**Fast path** (default, :func:`solve`, :func:`solve_blocks`): the strategy's kernel
+(:mod:`realtime.query_kernels`: float32 waves with float64 phases for the wave sums, the spectrum's
+own FFT grids of the time asked) and Newton on the offset ``u = x0 - x`` from ``u = 0``::
 
-which contracts where ``|dD/dx0| < 1`` (Gerstner's steepness cap ``sum k a <= Q < 1`` makes it a
-contraction everywhere), but only linearly, at rate up to Q. After :data:`FIXED_POINT_STEPS` such
-steps the points still outside the tolerance take Newton steps ``x0 <- x0 - M^-1 (P_h(x0) - x)``
-with the 2x2 derivative ``M = [B.x T.x; B.z T.z]`` of the horizontal map that every Surface carries
-(quadratic convergence where J > 0; also where a strongly choppy fixed point oscillates), damped:
-a step that does not reduce the residual is halved up to :data:`DAMPING_HALVINGS` times (needed
-where a choppy spectrum folds, J < 0: there several rest points land on x, and the one reached from
-x0 = x is returned).
-**Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, ``tol = max(1e-7 m, 16 eps |x|)``
-(float64 eps). Points that do not meet it within ``max_iter`` iterations are reported
+    u <- u - M^-1 r,   r = u + D(x + u),   M = [B.x T.x; B.z T.z] = I + dD/dx0
+
+with the analytic derivative M of the horizontal map (of the bilinear interpolant itself for the
+spectrum), so the rest point converges quadratically (3-4 steps to 1e-6 m on the shipped seas; Crest's
+fixed-point iteration ``x0 <- x - D(x0)`` converges only linearly, at rate up to ``|dD/dx0|``). A step
+that does not reduce ``|r|_inf`` is halved up to :data:`DAMPING_HALVINGS` times (where the surface
+folds, J < 0, several rest points land on x, and |det M| ~ 0 nearby); points still open after
+:data:`STALL_ITER` steps start again from a 5 x 5 grid of offsets within the displacement bound
+(:func:`restarts`: Gerstner loops with ``steepness_mode = break`` trap Newton from u = 0 at ~1 % of
+their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on
+``workers`` threads (numpy's ufuncs release the GIL; default :data:`WORKERS`).
+**Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, :func:`fast_tol`: 1e-6 m in
+float32, raised to ``4 eps32 H`` for large displacements (H the strategy's horizontal offset bound:
+the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for float64 strategies.
+The float32 error of the answers is stated in :mod:`realtime.query_kernels` (``(4 + n) eps32 sum a`` for
+n waves) and tested against the reference path (``tests/test_query.py``).
+
+**Reference path** (``exact=True``, :func:`invert`; also every strategy without a kernel: flat water,
+Perlin noise): the strategy's own ``surface`` evaluated in float64 (:func:`precise`: the same waves;
+for GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates), one fixed-point step
+(:data:`FIXED_POINT_STEPS`) then damped Newton, to ``tol = max(1e-7 m, 16 eps |x|)``.
+
+Points that do not meet the tolerance within ``max_iter`` iterations (per start) are reported
 (:attr:`QueryResult.converged`; :func:`query` raises :class:`QueryError` unless ``strict=False``),
-never returned silently.
-
-The query evaluates the strategy's own ``surface`` in float64 (:func:`precise`: the same waves; for
-GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates). The Frame's mesh is the
-float32 rendering of that surface, so the two agree at the mesh vertices to the float32 rounding of
-the vertices (``ulp(|x|) / 2`` times the slope, and the twin's phase rounding): <= 1e-5 m for meshes
-within ~100 m of the origin (``tests/test_query.py``).
+never returned silently. Both paths agree with the Frame's float32 mesh at its vertices to <= 1e-5 m
+for meshes within ~100 m of the origin (``ulp(|x|) / 2`` times the slope is the mesh's own rounding).
 
 **Velocity** is the time derivative of the displaced position at the fixed rest point (the water
 particle's velocity in the Lagrangian strategies): analytic for the wave-set strategies (sines:
 ``dy/dt = -sum a omega cos(theta)``; Gerstner and GerstnerPerlin: ``dx/dt = sum a omega D.x
 cos(theta)``, ``dy/dt = sum a omega sin(theta)``, ``dz/dt = sum a omega D.z cos(theta)``, theta =
-k D.x0 - omega t + phi, in float64) and for the spectrum (its velocity fields); a central difference
+k D.x0 - omega t + phi) and for the spectrum (its velocity fields); a central difference
 ``(P(t + h) - P(t - h)) / 2h``, h = :data:`VELOCITY_STEP`, for Perlin noise (truncation
 ``~ (omega h)^2 / 6`` relative; < 1e-7 for its time scales); 0 for flat water. The wave set of the
 life-cycle strategies is the current one (its fading over t is not differentiated).
@@ -51,7 +61,13 @@ TOL_FLOOR = 1e-7  # m, the horizontal tolerance of the inversion (float64)
 FIXED_POINT_STEPS = 1  # Crest-style fixed-point steps (the first guess) before Newton
 DAMPING_HALVINGS = 6  # a Newton step that does not reduce |P_h(x0) - x|_inf is halved up to 6 times
 ULPS = 16.0  # ... raised to ULPS x eps |x| for far points (eps of float64)
+TOL_FLOOR32 = 1e-6  # m, the fast kernels' horizontal tolerance in float32 (query_kernels.py)
+ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
+CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
+STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
+WORKERS = 1  # threads over the blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
+# time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
 
 class QueryError(OceanError, ArithmeticError):
@@ -203,8 +219,37 @@ def velocity(strategy, x0, z0, t: float) -> np.ndarray:
     return (p1 - p0) / (2 * h)
 
 
+def kernel(strategy, t: float, *, with_velocity: bool = True):
+    """The fast evaluator (:mod:`realtime.query_kernels`) of ``strategy`` at ``t``, or None for the
+    strategies without one (flat water, Perlin noise: height fields, one evaluation of the exact
+    path). Sum-of-waves strategies (their current :meth:`wave_set`; GerstnerPerlin's exact Gerstner
+    sum) and the spectral ocean (its own grids of time t)."""
+    from .query_kernels import SpectrumKernel, WaveSumKernel
+
+    if hasattr(strategy, "cascades") and hasattr(strategy, "fields"):
+        return SpectrumKernel(strategy, t, with_velocity=with_velocity)
+    w = strategy.wave_set()
+    if w is None:
+        return None
+    return WaveSumKernel(w, t, horizontal=bool(getattr(strategy, "moves_horizontally", False)),
+                         with_velocity=with_velocity)
+
+
+def fast_tol(kern, xz, tol=None) -> np.ndarray:
+    """Per-point horizontal tolerance (m) of a kernel's inversion: ``tol`` (default
+    :data:`TOL_FLOOR` in float64, :data:`TOL_FLOOR32` in float32), raised to :data:`ULPS` eps |x| for
+    far points (float64) or to :data:`ULPS32` eps32 H (float32: the residual ``u + D`` is a float32
+    sum of terms up to H = ``kern.offset``, the bound on the horizontal displacement at t)."""
+    if np.dtype(kern.dtype) == np.float64:
+        return np.maximum(TOL_FLOOR if tol is None else float(tol),
+                          ULPS * EPS * np.maximum(np.abs(xz).max(axis=1), 1.0))
+    floor = TOL_FLOOR32 if tol is None else float(tol)
+    eps32 = float(np.finfo(np.float32).eps)
+    return np.full(len(xz), max(floor, ULPS32 * eps32 * kern.offset))
+
+
 def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity: bool = True,
-          strict: bool = True, exact: bool = True) -> QueryResult:
+          strict: bool = True, exact: bool = False, workers: int = WORKERS) -> QueryResult:
     """Height, normal and velocity of ``strategy``'s surface above the points ``xz`` (N, 2) at ``t``.
 
     Parameters
@@ -212,13 +257,16 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     strategy : a :class:`~realtime.waves.base.WaveStrategy` (its current waves).
     xz : (N, 2) horizontal points (x, z) in metres (a single (2,) point is accepted).
     t : time (s).
-    tol : horizontal tolerance (m), default ``1e-7`` (raised to 16 eps |x| far away).
-    max_iter : iteration cap of the inversion.
+    tol : horizontal tolerance (m); default :func:`fast_tol` (1e-6 m, float32 kernels) or ``1e-7``
+        (the exact path and float64 strategies), raised far away or for large displacements.
+    max_iter : iteration cap of the inversion (the fast path: per start, at most :data:`STALL_ITER`).
     with_velocity : also compute the velocity (else zeros).
     strict : raise :class:`QueryError` when some point does not converge.
-    exact : evaluate the float64 twin (:func:`precise`, default); False evaluates the strategy as
-        it is (float32 on the per-frame path: ~4x faster for Gerstner, but each point only to the
-        float32 rounding of its position, ``ulp(|x|)`` times the slope, and tol is raised to 4 ulp).
+    exact : False (default): the strategy's fast kernel (:func:`kernel`; float32 waves with
+        float64 phases, the spectrum's own FFT grids); True: the float64 reference path (the
+        float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Strategies
+        without a kernel (flat, Perlin) always take the exact path.
+    workers : threads for the kernel's blocks of :data:`CHUNK` points.
 
     Raises
     ------
@@ -226,18 +274,170 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         Bad points (shape, NaN), or non-convergence with ``strict``.
     """
     xz = _as_points(xz)
-    if exact:
+    t = float(t)
+    kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
+    if kern is None:
         strategy = precise(strategy)
-    x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, float(t), tol=tol, max_iter=max_iter)
+        x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
+        v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
+    else:
+        tol_pts = fast_tol(kern, xz, tol)
+        x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
+        u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter, workers)
+        x0 = xz + u.T.astype(np.float64)
+        ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
+        within = f"{max_iter} iterations"
+        if kern is not None:
+            starts = 1 + len(restarts(kern.offset, 1))
+            within = f"{min(max_iter, STALL_ITER)} iterations from each of {starts} starts"
         raise QueryError(f"height query did not converge at {bad.size} of {len(xz)} points within "
-                         f"{max_iter} iterations (largest residual {res[bad].max():.3g} m at "
-                         f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', t = {t:g} s)")
+                         f"{within} (largest residual {res[bad].max():.3g} m at "
+                         f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
+                         f"t = {t:g} s)")
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    v = velocity(strategy, x0[:, 0], x0[:, 1], float(t)) if with_velocity else np.zeros((len(xz), 3))
+    v = np.zeros((len(xz), 3)) if v is None else v
     return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,
                        residual=res, converged=ok, iterations=it, tol=tol_pts)
 
 
-__all__ = ["QueryError", "QueryResult", "query", "invert", "velocity", "VELOCITY_STEP"]
+
+
+
+
+def _newton_step(kern, rows, r):
+    """``M^-1 r`` with M the kernel's 2x2 derivative of the horizontal map (r where |det M| ~ 0)."""
+    bx, bz, tx, tz = kern.jacobian(rows)
+    det = bx * tz - tx * bz
+    ok = np.abs(det) > 1e-6
+    if ok.all():
+        inv = 1 / det
+        return np.stack([(tz * r[0] - tx * r[1]) * inv, (bx * r[1] - bz * r[0]) * inv])
+    det = np.where(ok, det, 1)
+    return np.where(ok, np.stack([(tz * r[0] - tx * r[1]) / det, (bx * r[1] - bz * r[0]) / det]), r)
+
+
+def solve(kern, x, z, tol, max_iter: int, u0=None):
+    """Damped Newton on the offsets u = x0 - x of a :mod:`realtime.query_kernels` kernel.
+
+    Returns (u (2, N) in the kernel's dtype, rows (K, N) at the rest points x + u, residual (N,),
+    iterations). Starts at u = 0 (or ``u0``); each step ``u <- u - M^-1 r``, ``r = u + D(x + u)``, is
+    halved up
+    to :data:`DAMPING_HALVINGS` times where it does not reduce ``|r|_inf``. Converged points keep
+    their rest point (their step is 0, so re-evaluating them changes nothing) and leave the working
+    set once half of it has converged.
+    """
+    from .query_kernels import Workspace
+
+    ws = Workspace()
+    ctx = kern.prepare(x, z)
+    N = len(x)
+    u = np.zeros((2, N), kern.dtype) if u0 is None else np.array(u0, kern.dtype)
+    rows = kern.evaluate(ctx, None if u0 is None else u, ws)
+    res = np.zeros(N)
+    if not kern.horizontal:
+        return u, rows, res, 0
+    idx = None  # None: the working set is every point (no copies)
+    ua, ra, ta, ca = u, rows, tol, ctx
+    d = kern.displacement(ra)
+    r = np.stack([u[0] + d[0], u[1] + d[1]])
+    rmax = np.abs(r).max(axis=0)
+    it = 0
+    while True:
+        open_ = rmax > ta
+        n_open = int(np.count_nonzero(open_))
+        if n_open == 0 or it >= max_iter:
+            break
+        if 2 * n_open < open_.size:  # compact: write the converged points back, keep the open ones
+            if idx is None:
+                idx = np.arange(N)
+            done = ~open_
+            u[:, idx[done]], rows[:, idx[done]], res[idx[done]] = ua[:, done], ra[:, done], rmax[done]
+            idx = idx[open_]
+            ua, ra, ta, ca, r, rmax = (v[..., open_] for v in (ua, ra, ta, ca, r, rmax))
+            open_ = np.ones(idx.size, bool)
+        it += 1
+        step = _newton_step(kern, ra, r)
+        if n_open < open_.size:
+            step *= open_  # the converged points stay where they are
+        u1 = ua - step
+        r1_rows = kern.evaluate(ca, u1, ws)
+        d = kern.displacement(r1_rows)
+        r1 = np.stack([u1[0] + d[0], u1[1] + d[1]])
+        r1max = np.abs(r1).max(axis=0)
+        for _ in range(DAMPING_HALVINGS):  # where the surface folds (J < 0) or |det M| ~ 0
+            worse = np.flatnonzero((r1max >= rmax) & open_)
+            if worse.size == 0:
+                break
+            step[:, worse] *= 0.5
+            u1[:, worse] = ua[:, worse] - step[:, worse]
+            rw = kern.evaluate(ca[..., worse], u1[:, worse], ws)
+            r1_rows[:, worse] = rw
+            dw = kern.displacement(rw)
+            r1[:, worse] = np.stack([u1[0, worse] + dw[0], u1[1, worse] + dw[1]])
+            r1max[worse] = np.abs(r1[:, worse]).max(axis=0)
+        ua, ra, r, rmax = u1, r1_rows, r1, r1max
+    if idx is None:
+        return ua, ra, rmax.astype(np.float64), it
+    u[:, idx], rows[:, idx], res[idx] = ua, ra, rmax
+    return u, rows, res, it
+
+
+_POOLS: dict = {}
+
+
+def _pool(workers: int):
+    """A thread pool of ``workers`` threads, made once per size."""
+    if workers not in _POOLS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOLS[workers] = ThreadPoolExecutor(workers, thread_name_prefix="ocean-query")
+    return _POOLS[workers]
+
+
+def restarts(offset: float, n_bad: int):
+    """Starting offsets u0 for the points where Newton from u = 0 did not converge: a 5 x 5 grid over
+    the square ``|u| <= offset`` (every rest point lies in it), nearest to 0 first."""
+    if n_bad == 0 or not offset > 0:
+        return []
+    g = np.linspace(-1.0, 1.0, 5) * float(offset)
+    pts = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    pts = pts[np.argsort(np.hypot(pts[:, 0], pts[:, 1]), kind="stable")][1:]  # 0 was the first try
+    return list(pts)
+
+
+def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
+    """:func:`solve` and the kernel's answer over blocks of :data:`CHUNK` points, on ``workers`` threads.
+
+    Returns (u (2, N), positions (N, 3), normals (N, 3) unnormalised, velocity (N, 3) or None,
+    residual (N,), iterations (the most any block used))."""
+    N = len(x)
+    blocks = [slice(i, min(i + CHUNK, N)) for i in range(0, N, CHUNK)] or [slice(0, 0)]
+
+    cap = min(max_iter, STALL_ITER)  # Newton converges within a few steps or has stalled (a fold)
+
+    def work(b):
+        u, rows, res, it = solve(kern, x[b], z[b], tol[b], cap)
+        bad = np.flatnonzero(res > tol[b])
+        for start in restarts(kern.offset, bad.size):  # where Newton from u = 0 stalled (folds)
+            if bad.size == 0:
+                break
+            xb, zb, tb = x[b][bad], z[b][bad], tol[b][bad]
+            u1, rows1, res1, it1 = solve(kern, xb, zb, tb, cap, np.repeat(start[:, None], bad.size, 1))
+            won = res1 < res[bad]
+            u[:, bad[won]], rows[:, bad[won]], res[bad[won]] = u1[:, won], rows1[:, won], res1[won]
+            it = max(it, it1)
+            bad = bad[res[bad] > tb]
+        return (u, *kern.answer(x[b], z[b], u, rows), res, it)
+
+    parts = list(_pool(workers).map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
+    if len(parts) == 1:
+        return parts[0]
+    u, pos, nrm, vel, res, it = zip(*parts, strict=True)
+    return (np.concatenate(u, axis=1), np.concatenate(pos), np.concatenate(nrm),
+            None if vel[0] is None else np.concatenate(vel), np.concatenate(res), max(it))
+
+
+__all__ = ["QueryError", "QueryResult", "query", "kernel", "invert", "solve", "solve_blocks", "velocity",
+           "VELOCITY_STEP"]
