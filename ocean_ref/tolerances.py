@@ -14,6 +14,11 @@ Rules (also in ``ocean-ref compare --help``):
   intervals (see the rule in ``tolerances.toml``): a price that halves is as much a change to look at
   as one that doubles.
 * ``--tolerance metric=value`` on the command line overrides both, for that run (one-sided).
+* A scene the file has no ``[compare.<scene>.*]`` section for (a user's own scene) is judged by its
+  gate experiment (the control, by ``[compare.default]``) and by the run's ``--tolerance`` only: the
+  default bounds are the control's standard, not a price, so its experiments' prices are reported,
+  not judged (:meth:`Tolerances.unjudged_note` says so). ``--tolerances FILE`` with sections for the
+  scene judges its prices too. The shipped scenes keep their stored per-scene intervals.
 
 Other top-level sections of the file (``[golden.*]``) belong to other parts and are not read here.
 """
@@ -97,12 +102,29 @@ class Tolerances:
     default: dict[str, float | tuple[float, float]]
     overrides: dict[tuple[str, str], Override] = field(default_factory=dict)
 
+    def knows(self, scene: str | None) -> bool:
+        """The file has at least one ``[compare.<scene>.<experiment>]`` section for ``scene``."""
+        return any(s == scene for s, _ in self.overrides)
+
+    def unjudged_note(self, scene: str) -> str | None:
+        """One line for a scene whose prices the file does not bound (None when it does)."""
+        if self.knows(scene):
+            return None
+        return (f"scene '{scene}' has no [{SECTION}.{scene}.*] bounds in {Path(self.path).name}: only the "
+                f"control is judged (by [{SECTION}.default]) and any --tolerance; the prices of the other "
+                f"experiments are reported, not judged (give bounds with --tolerances FILE)")
+
     def bounds(self, scene: str | None = None, experiment: str | None = None,
-               extra: Mapping[str, float] | None = None) -> dict[str, Bound]:
-        """The effective bounds: default, then the scene/experiment override, then ``extra``."""
+               extra: Mapping[str, float] | None = None, *, priced: bool = False) -> dict[str, Bound]:
+        """The effective bounds: default, then the scene/experiment override, then ``extra``.
+
+        ``priced``: the experiment prices a shortcut (it is no gate). Its price is bounded by the
+        default section only when the file knows the scene (:meth:`knows`); for a scene it does not
+        know only ``extra`` bounds it.
+        """
         name = Path(self.path).name
-        out = {m: Bound(m, v, METRIC_INFO[m].better, f"{name} [{SECTION}.default]")
-               for m, v in self.default.items()}
+        out = {} if priced and scene and not self.knows(scene) else {
+            m: Bound(m, v, METRIC_INFO[m].better, f"{name} [{SECTION}.default]") for m, v in self.default.items()}
         ov = self.overrides.get((scene, experiment)) if scene and experiment else None
         if ov:
             src = f"{name} [{SECTION}.{scene}.{experiment}]: {ov.reason}"
@@ -113,10 +135,11 @@ class Tolerances:
         return out
 
     def check(self, metrics: Mapping[str, float | None], scene: str | None = None,
-              experiment: str | None = None, extra: Mapping[str, float] | None = None) -> list[Violation]:
+              experiment: str | None = None, extra: Mapping[str, float] | None = None, *,
+              priced: bool = False) -> list[Violation]:
         """Violations of the effective bounds by ``metrics`` (a bounded metric absent or None is skipped)."""
         out = []
-        for m, b in self.bounds(scene, experiment, extra).items():
+        for m, b in self.bounds(scene, experiment, extra, priced=priced).items():
             x = metrics.get(m)
             if x is not None and not b.passes(x):
                 out.append(Violation(m, float(x), b))

@@ -49,7 +49,9 @@ to use another), then \[compare.SCENE.EXPERIMENT] overrides (scene mode; each mu
 --tolerance metric=value options. A bound metric = number passes when value <= bound, psnr when value >=
 bound; an interval metric = \[lo, hi] passes when lo <= value <= hi (the shipped scenes' prices are
 intervals: a price that moves out of its interval either way fails); a metric without a bound is
-reported, not judged.
+reported, not judged. A scene without \[compare.SCENE.*] sections in the file (your own scene) is
+judged by the control and by --tolerance only (a note says so): its prices are reported, not judged,
+unless --tolerances FILE bounds them.
 
 Exit codes: 0 every metric within tolerance; 1 some metric outside its tolerance; 2 usage error (bad
 option, unknown metric or experiment, malformed scene or tolerance file); 3 incompatible images (size or

@@ -30,7 +30,7 @@ from ..errors import UsageError
 from .base import Renders, Timings
 from .judge import judge
 from .measure import measure
-from .registry import parse_experiments
+from .registry import EXPERIMENTS, parse_experiments
 from .write import metrics_record, write_outputs
 
 _clock = time.perf_counter  # run_compare's ``time`` parameter shadows the module
@@ -158,8 +158,10 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     measured = measure(renders, names)
     judgement = judge(measured.results, tol, scene_key, extra_tolerances)
     t0 = _clock()
-    metrics = metrics_record({"scene": scene_key, "size": wh, "spp": spp, "time": t}, sc, renders.frame.notes,
-                             measured, judgement)
+    # a user's own scene (no bounds of its own in the file): said on stderr and in the report
+    unjudged = [n for n in [tol.unjudged_note(scene_key)] if n and any(not EXPERIMENTS[e].gate for e in names)]
+    metrics = metrics_record({"scene": scene_key, "size": wh, "spp": spp, "time": t}, sc,
+                             [*renders.frame.notes, *unjudged], measured, judgement)
     files = write_outputs(out, metrics, measured, judgement, write_report=write_report)
     timings.report += _clock() - t0
     atomic_write_bytes(out / "timings.json", (_json.dumps(timings.to_dict(), indent=2) + "\n").encode())

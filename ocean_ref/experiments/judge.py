@@ -39,8 +39,9 @@ def judge(results: list[ExperimentResult], tolerances, scene_key: str, extra=Non
     """
     verdicts, violations = {}, {}
     for res in results:
-        v = tolerances.check(res.headline.metrics, scene_key, res.name, extra)
-        verdict = EXPERIMENTS[res.name].verdict(res, v, tolerances.bounds(scene_key, res.name))
+        priced = not EXPERIMENTS[res.name].gate  # a user's scene: only the gates by the default bounds
+        v = tolerances.check(res.headline.metrics, scene_key, res.name, extra, priced=priced)
+        verdict = EXPERIMENTS[res.name].verdict(res, v, tolerances.bounds(scene_key, res.name, priced=priced))
         res.numbers = {**verdict.numbers, **res.numbers}
         verdicts[res.name], violations[res.name] = verdict, v
     gates = [verdicts[r.name] for r in results if EXPERIMENTS[r.name].gate]
