@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ocean_ref.analysis import fog, fresnel, whitecap
+from ocean_ref.analysis import deep, fog, fresnel, optimum, whitecap
 from ocean_ref.errors import UsageError
 
 N_WATER = 1.333
@@ -177,3 +177,118 @@ def test_fog_fit_with_noise_and_mask():
         fog.fit_exp2_fog(L, obs[..., :2], d)
     with pytest.raises(UsageError):
         fog.fit_exp2_fog(L, obs, d, mask=np.zeros(d.shape, bool))
+
+
+# --- fits that are optima (issue 10, item 7) ---------------------------------------------------------------
+
+
+def test_minimise_positive_global_minimum_widening_and_bound():
+    # two valleys in log x (at x = 0.01, depth 1, and x = 100, depth 2): the deeper one wins wherever the
+    # scan starts, and a minimum outside the first interval is reached by widening
+    def two_valleys(x):
+        t = np.log10(x)
+        return -np.exp(-(t + 2) ** 2 / 0.1) - 2.0 * np.exp(-(t - 2) ** 2 / 0.1)
+
+    m = optimum.minimise_positive(two_valleys, (1e-3, 1e3))
+    assert m.x == pytest.approx(100.0, rel=1e-6) and m.at_bound is None
+    m = optimum.minimise_positive(two_valleys, (1.0, 10.0), limits=(1e-3, 1e4))
+    assert m.x == pytest.approx(100.0, rel=1e-6) and m.at_bound is None and m.searched[1] > 100.0
+    # an interior minimum is not widened past (only an edge is), and is refined, not the grid point
+    m = optimum.minimise_positive(two_valleys, (1e-3, 0.5), limits=(1e-3, 1e4))
+    assert m.x == pytest.approx(0.01, rel=1e-6) and m.searched == (1e-3, 0.5)
+    m = optimum.minimise_positive(lambda x: 1.0 / x, (1.0, 10.0), limits=(0.5, 300.0))
+    assert m.at_bound == "upper" and m.x == pytest.approx(300.0) and m.searched == (1.0, 300.0)
+    m = optimum.minimise_positive(lambda x: x, (1.0, 10.0), limits=(0.5, 300.0))
+    assert m.at_bound == "lower" and m.x == pytest.approx(0.5)
+    # a given value is a candidate: a spike the grid misses is still found when it is given
+    spike = lambda x: -1.0 if abs(x - 3.14159) < 1e-9 else 0.0  # noqa: E731
+    assert optimum.minimise_positive(spike, (1.0, 10.0), given=(3.14159,)).x == 3.14159
+
+
+def test_fresnel_fit_widens_its_range_and_reports_a_bound():
+    mu = np.linspace(0.05, 0.95, 50)
+    ref = fresnel.fit_power_exponent(mu, weighting="view")
+    assert 1.0 < ref.p_best < 20.0 and ref.at_bound is None
+    # an interval below the optimum: widened until the optimum is inside it
+    lo = fresnel.fit_power_exponent(mu, weighting="view", p_range=(0.1, 1.0))
+    assert lo.p_best == pytest.approx(ref.p_best, rel=1e-5) and lo.at_bound is None
+    # no room to widen: "at bound", never passed off as an optimum
+    stuck = fresnel.fit_power_exponent(mu, weighting="view", p_range=(0.1, 1.0), p_limits=(0.1, 1.0))
+    assert stuck.at_bound == "upper" and stuck.p_best == pytest.approx(1.0)
+    # the scene's p is a candidate: the best p never loses to it, also when the scene's p is the optimum
+    for p_scene in (ref.p_best, 5.0, 40.0, 0.2):
+        f = fresnel.fit_power_exponent(mu, weighting="view", p_scene=p_scene)
+        assert f.rms_best <= f.rms_scene + 1e-15
+
+
+def test_fog_fit_is_never_worse_than_the_given_fog():
+    c, rho = (0.5, 0.6, 0.9), 0.002
+    L, obs, d = _synthetic_fog(c, rho, 0.02, seed=3)
+    for given in (((0.5, 0.6, 0.9), 0.002), ((0.2, 0.2, 0.2), 0.0005), ((1.0, 1.0, 1.0), 0.01)):
+        fit = fog.fit_exp2_fog(L, obs, d, given=given, density_range=(0.0015, 0.003))
+        assert fit.rms <= fit.rms_given + 1e-15, given
+    # the given fog is the optimum of the data: the fit finds it (noise-free) and is not worse
+    exact = fog.fit_exp2_fog(L, fog.apply_exp2_fog(L, d, c, rho), d, given=(c, rho), density_range=(1e-3, 1e-2))
+    assert exact.rms <= exact.rms_given and exact.density == pytest.approx(rho, rel=1e-6)
+
+
+def test_fog_fit_outside_its_first_range_widens_or_reports_the_bound():
+    c, rho = (0.71, 0.76, 0.83), 0.0009
+    L, obs, d = _synthetic_fog(c, rho, 0.0)
+    # the optimum 30x above the first interval: recovered by widening
+    fit = fog.fit_exp2_fog(L, obs, d, density_range=(1e-6, 3e-5), density_limits=(1e-9, 1.0))
+    assert fit.density == pytest.approx(rho, rel=1e-6) and fit.at_bound is None
+    assert fit.searched[0] <= rho <= fit.searched[1]
+    np.testing.assert_allclose(fit.colour, c, rtol=1e-6)
+    # no room: reported at the bound
+    stuck = fog.fit_exp2_fog(L, obs, d, density_range=(1e-6, 3e-5))
+    assert stuck.at_bound == "upper" and stuck.density == pytest.approx(3e-5)
+    # a fog too weak to be seen (distances << 1 / rho): the density runs to the lower limit, reported
+    near = d / 1e4
+    weak = fog.fit_exp2_fog(L, fog.apply_exp2_fog(L, near, c, 1e-4), near, density_range=(1e-5, 1e-3),
+                            density_limits=(1e-8, 1e-3))
+    assert weak.at_bound in ("lower", None) and weak.rms < 1e-6
+
+
+def _deep_case(C_true, seed=0, n=4000):
+    rng = np.random.default_rng(seed)
+    C0 = np.array([0.02, 0.08, 0.12])
+    T = rng.uniform(0.3, 0.98, n)
+    A = rng.uniform(0.0, 0.5, (n, 3))  # the reflected part, the same in both renders
+    sig = np.where(rng.random((n, 1)) < 0.02, 2.0, 0.005) * np.ones((1, 3))  # 2 % glint pixels, 400x noise
+    E = A + T[:, None] * C0
+    M = A + T[:, None] * np.asarray(C_true) + rng.normal(0.0, 1.0, (n, 3)) * sig
+    return C0, T, E, M, sig ** 2
+
+
+def test_deep_fit_recovers_a_known_colour_and_reports_the_bound():
+    C_true = (0.105, 0.115, 0.150)
+    C0, T, E, M, var = _deep_case(C_true)
+    fit = deep.fit_constant_colour(C0, T, E, M, deep.variance_weights(var))
+    np.testing.assert_allclose(fit.colour, C_true, atol=1e-3)  # the weighted mean ignores the glint noise
+    assert fit.rms < fit.rms_given and fit.at_bound == (False, False, False)
+    plain = deep.fit_constant_colour(C0, T, E, M)
+    assert np.max(np.abs(np.subtract(plain.colour, C_true))) > 3e-3  # equal weights: the glints decide
+    # noise-free: exact; the scene's own colour as the truth: the fit returns it
+    exact = deep.fit_constant_colour(C0, T, E, E + T[:, None] * (np.asarray(C_true) - C0))
+    np.testing.assert_allclose(exact.colour, C_true, rtol=1e-12)
+    same = deep.fit_constant_colour(C0, T, E, E)
+    np.testing.assert_allclose(same.colour, C0, rtol=1e-12)
+    assert same.rms <= same.rms_given + 1e-15
+    # a medium darker than any colour in one channel: clipped at 0 and reported
+    dark = deep.fit_constant_colour(C0, T, E, E - T[:, None] * np.array([0.0, 0.0, 0.5]))
+    assert dark.colour[2] == 0.0 and dark.at_bound == (False, False, True)
+    with pytest.raises(UsageError):
+        deep.fit_constant_colour(C0, T[:10], E, M)
+
+
+def test_refit_intervals_of_a_linear_fit_are_its_standard_error():
+    # the mean of K passes: the jackknife of a linear statistic is exactly the batch-means interval
+    from ocean_ref.metrics.intervals import from_passes
+
+    rng = np.random.default_rng(7)
+    x = rng.normal(1.0, 0.1, (16, 2))
+    iv = optimum.refit_intervals(lambda keep: x[keep].mean(0), 16)
+    for k in range(2):
+        ref = from_passes(x[:, k])
+        assert iv[k].value == pytest.approx(ref.value) and iv[k].half_width == pytest.approx(ref.half_width)

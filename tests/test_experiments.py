@@ -318,3 +318,48 @@ def test_compare_stages_name_no_experiment():
         hits = special.findall(inspect.getsource(module))
         assert not hits, (module.__name__, hits)
     assert special.search('if res.name == "fresnel":') and special.search("numbers['fog']")
+
+
+def _default_scene_under(tmp_path, sky) -> Path:
+    """The default scene under another sky (the sun's direction taken as the scene gives it)."""
+    from realtime.exr import write_exr
+
+    write_exr(tmp_path / "sky.exr", {"RGB": np.asarray(sky, np.float32)})
+    text = DEFAULT_SCENE.read_text().replace('file = "env/sky.exr"', 'file = "sky.exr"')
+    p = tmp_path / "other_sky.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+@pytest.mark.parametrize("sky", ["shipped", "rotated_scaled"])
+def test_fits_are_optima_with_intervals(tmp_path, sky):
+    """The best-fit fog and deep colour never lose to the scene's own values on their stated objectives,
+    on the shipped sky and on it turned by 120 degrees and scaled by 3 (another sun position and
+    brightness); a density on the edge of its search is reported, never passed off; each fitted value
+    carries a finite 95 % interval from the passes."""
+    if sky == "shipped":
+        scene = DEFAULT_SCENE
+    else:
+        env = read_exr(ROOT / "scenes" / "env" / "sky.exr").layers["RGB"]
+        scene = _default_scene_under(tmp_path, 3.0 * np.roll(env, env.shape[1] // 3, axis=1))
+    res = run_compare(scene, out_dir=tmp_path / "o", spp=8, size=(64, 36), experiments="deep,fog",
+                      progress=False, write_report=False)
+    fog, deep = (res.metrics["experiments"][k]["numbers"] for k in ("fog", "deep"))
+    f = fog["fit"]
+    assert f["rms"] <= f["rms_given"] and fog["fit_beats_scene_fog"]
+    lo, hi = f["searched"]
+    if f["at_bound"] is None:
+        assert lo < f["density"] < hi
+    else:
+        assert f["density"] == pytest.approx(lo if f["at_bound"] == "lower" else hi)
+        assert any("bound" in n for n in res.metrics["experiments"]["fog"]["notes"])
+    for iv, v in zip([*fog["fit_colour_interval"], fog["fit_density_interval"]], [*f["colour"], f["density"]],
+                     strict=True):
+        assert iv["value"] == pytest.approx(v, rel=1e-4) and 0 <= iv["half_width"] < np.inf and iv["n_passes"] == 8
+    d = deep["fit"]
+    assert d["rms"] <= d["rms_given"]
+    assert [iv["value"] for iv in deep["best_constant_colour_interval"]] == pytest.approx(d["colour"], rel=1e-4)
+    assert all(0 <= iv["half_width"] < np.inf for iv in deep["best_constant_colour_interval"])
+    print(sky, f, fog["fit_density_interval"], d, deep["best_constant_colour_interval"])

@@ -11,8 +11,12 @@ finds the ``c`` (RGB) and ``rho`` that best explain it in least squares over the
 
 .. math:: c_k(\\rho) = \\frac{\\sum_j (1-f_j)(L_{obs,jk} - f_j L_{jk})}{\\sum_j (1-f_j)^2},
 
-clipped at 0 (a colour is not negative), so only ``rho`` is searched (variable projection [1]_): a
-log-spaced scan, then Brent's method.
+clipped at 0 (a colour is not negative), so only ``rho`` is searched (variable projection [1]_), by
+:func:`~ocean_ref.analysis.optimum.minimise_positive`: a log-spaced scan with the given (scene's)
+density among the candidates, Brent's method from every local minimum, the search interval widened
+where the minimum sits on its edge. The fit is therefore never worse than the given fog on the same
+objective (:attr:`FogFit.rms` <= :attr:`FogFit.rms_given`), and a density that is still on an edge
+of the widest interval is reported (:attr:`FogFit.at_bound`) instead of being passed off as a fit.
 
 References
 ----------
@@ -25,9 +29,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-
 from ..errors import UsageError
+from .optimum import minimise_positive
 
 
 def apply_exp2_fog(L: np.ndarray, d: np.ndarray, colour, density: float) -> np.ndarray:
@@ -44,6 +47,9 @@ class FogFit:
     rms_given: float | None  # the same for the colour/density given as a starting point (the scene's)
     n_pixels: int
     identifiable: bool  # False when the distances are too short for the fog to be seen (1 - f ~ 0)
+    at_bound: str | None = None  # "lower"/"upper": the density is on that edge of the widest search
+    searched: tuple[float, float] | None = None  # the density interval finally searched (1/m)
+    colour_at_zero: tuple[bool, bool, bool] = (False, False, False)  # channels clipped at c_k = 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -53,17 +59,18 @@ def _colour_for(rho, d, L, Lobs, w):
     f = np.exp2(-d * rho)
     g = 1.0 - f
     den = np.sum(w * g * g)
-    c = np.sum((w * g)[:, None] * (Lobs - f[:, None] * L), axis=0) / max(den, 1e-300)
+    c_free = np.sum((w * g)[:, None] * (Lobs - f[:, None] * L), axis=0) / max(den, 1e-300)
     # radiance is >= 0: each channel's objective is a 1-D quadratic in c_k, so the constrained
     # minimum is the unconstrained one clipped at 0
-    c = np.maximum(c, 0.0)
+    c = np.maximum(c_free, 0.0)
     r = Lobs - c[None, :] * g[:, None] - f[:, None] * L
-    return c, float(np.sum(w[:, None] * r * r)), den
+    return c, float(np.sum(w[:, None] * r * r)), den, c_free < 0
 
 
 def fit_exp2_fog(L_nofog: np.ndarray, L_obs: np.ndarray, distance: np.ndarray,
                  mask: np.ndarray | None = None, weights: np.ndarray | None = None, *,
-                 given: tuple | None = None, density_range: tuple[float, float] = (1e-7, 10.0)) -> FogFit:
+                 given: tuple | None = None, density_range: tuple[float, float] = (1e-7, 10.0),
+                 density_limits: tuple[float, float] | None = None) -> FogFit:
     """Fog colour and density of ``L_obs = mix(c, L_nofog, exp2(-d rho))`` in least squares.
 
     Parameters
@@ -79,7 +86,9 @@ def fit_exp2_fog(L_nofog: np.ndarray, L_obs: np.ndarray, distance: np.ndarray,
     given : (colour, density), optional
         A fog (the scene's) whose residual is reported beside the fit's.
     density_range : (float, float)
-        Search interval of ``rho`` (1/m).
+        First search interval of ``rho`` (1/m).
+    density_limits : (float, float), optional
+        How far the search may widen where the minimum is on an edge (default: ``density_range``).
 
     Returns
     -------
@@ -102,21 +111,20 @@ def fit_exp2_fog(L_nofog: np.ndarray, L_obs: np.ndarray, distance: np.ndarray,
     npx = int(d.size)
     sw = float(np.sum(w)) * 3.0
 
-    lo, hi = density_range
-    grid = np.geomspace(lo, hi, 240)
-    sse = np.array([_colour_for(r, d, L, O, w)[1] for r in grid])
-    j = int(np.argmin(sse))
-    a, b = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
-    # search in log(rho): the objective varies on the scale of rho itself
-    res = minimize_scalar(lambda x: _colour_for(np.exp(x), d, L, O, w)[1], bounds=(np.log(a), np.log(b)),
-                          method="bounded", options={"xatol": 1e-9})
-    rho = float(np.exp(res.x)) if res.fun <= sse[j] else float(grid[j])
-    c, s, den = _colour_for(rho, d, L, O, w)
+    obj = lambda r: _colour_for(r, d, L, O, w)[1]  # noqa: E731 - the objective of rho alone
+    best = minimise_positive(obj, density_range, limits=density_limits,
+                             given=() if given is None else (float(given[1]),))
+    rho = best.x
+    c, s, den, clipped = _colour_for(rho, d, L, O, w)
     identifiable = den / np.sum(w) > 1e-8
     rms_given = None
     if given is not None:
         gc, gr = given
         r = O - apply_exp2_fog(L, d, gc, gr)
-        rms_given = float(np.sqrt(np.sum(w[:, None] * r * r) / sw))
+        s_given = float(np.sum(w[:, None] * r * r))
+        rms_given = float(np.sqrt(s_given / sw))
+        if s_given < s:  # the given fog is the optimum to rounding (its colour is the closed form's)
+            c, rho, s = np.asarray(gc, np.float64), float(gr), s_given
     return FogFit(colour=tuple(float(x) for x in c), density=rho, rms=float(np.sqrt(s / sw)),
-                  rms_given=rms_given, n_pixels=npx, identifiable=bool(identifiable))
+                  rms_given=rms_given, n_pixels=npx, identifiable=bool(identifiable), at_bound=best.at_bound,
+                  searched=best.searched, colour_at_zero=tuple(bool(k) for k in clipped))

@@ -35,12 +35,11 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
-
 from realtime.scene import SCHEMA
 from realtime.shading_terms import fresnel_exact, fresnel_power, fresnel_schlick
 
 from ..errors import UsageError
+from .optimum import minimise_positive
 
 __all__ = ["IOR", "P_SCENE", "WEIGHTINGS", "FresnelFit", "angle_histogram", "fit_power_exponent",
            "fresnel_exact", "fresnel_power", "fresnel_schlick", "hemisphere_nodes", "incidence_cosines",
@@ -127,6 +126,8 @@ class FresnelFit:
     rms_schlick: float
     mean_abs_schlick: float
     mean_f_exact: float  # E_w[F]: the reflectance this distribution averages to
+    at_bound: str | None = None  # "lower"/"upper": p_best is on that edge of the widest search
+    searched: tuple[float, float] | None = None  # the interval of p finally searched
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -140,7 +141,7 @@ def power_error(mu: np.ndarray, w: np.ndarray, p: float, n: float = IOR) -> floa
 
 def fit_power_exponent(mu=None, weights=None, *, weighting: str = "view", n: float = IOR,
                        p_scene: float = P_SCENE, p_range: tuple[float, float] = (0.05, 64.0),
-                       n_nodes: int = 256) -> FresnelFit:
+                       p_limits: tuple[float, float] = (1e-3, 1e4), n_nodes: int = 256) -> FresnelFit:
     """The exponent ``p`` of ``(1 - cos)^p`` closest to the exact Fresnel term, in weighted least squares.
 
     Parameters
@@ -156,7 +157,9 @@ def fit_power_exponent(mu=None, weights=None, *, weighting: str = "view", n: flo
         The scene's exponent, whose error is reported beside the best one (default: the scene
         default ``shading.fresnel_power``).
     p_range : (float, float)
-        Search interval of ``p``.
+        First search interval of ``p``.
+    p_limits : (float, float)
+        How far the search widens where the minimum is on an edge of ``p_range``.
 
     Returns
     -------
@@ -164,8 +167,10 @@ def fit_power_exponent(mu=None, weights=None, *, weighting: str = "view", n: flo
 
     Notes
     -----
-    The objective is smooth in ``p``; a coarse log-spaced scan brackets the global minimum, then
-    Brent's bounded method refines it (to ~1e-6 in ``p``).
+    The objective is smooth in ``p``; :func:`~ocean_ref.analysis.optimum.minimise_positive` scans it
+    on a log grid with ``p_scene`` among the candidates (so ``rms_best <= rms_scene``), refines every
+    local minimum with Brent's method (to ~1e-7 in ``log p``) and widens the interval where the
+    minimum is on its edge; one still on an edge of ``p_limits`` is reported in ``at_bound``.
     """
     if weighting == "view":
         if mu is None:
@@ -184,14 +189,9 @@ def fit_power_exponent(mu=None, weights=None, *, weighting: str = "view", n: flo
     keep = w > 0
     mu, w = mu[keep], w[keep]
 
-    lo, hi = p_range
-    grid = np.geomspace(lo, hi, 200)
-    errs = np.array([power_error(mu, w, p, n) for p in grid])
-    j = int(np.argmin(errs))
-    a, b = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
-    res = minimize_scalar(lambda p: power_error(mu, w, p, n), bounds=(a, b), method="bounded",
-                          options={"xatol": 1e-7})
-    p_best = float(res.x) if res.fun <= errs[j] else float(grid[j])
+    best = minimise_positive(lambda p: power_error(mu, w, p, n), p_range, limits=p_limits,
+                             given=(float(p_scene),), xatol=1e-7)
+    p_best = best.x
 
     fe = fresnel_exact(mu, n)
 
@@ -204,4 +204,5 @@ def fit_power_exponent(mu=None, weights=None, *, weighting: str = "view", n: flo
     rk, mk, _ = stats(fresnel_schlick(mu, n))
     return FresnelFit(weighting=weighting, ior=float(n), p_best=p_best, rms_best=rb, mean_abs_best=mb,
                       max_abs_best=xb, p_scene=float(p_scene), rms_scene=rs, mean_abs_scene=ms,
-                      rms_schlick=rk, mean_abs_schlick=mk, mean_f_exact=float(np.sum(w * fe)))
+                      rms_schlick=rk, mean_abs_schlick=mk, mean_f_exact=float(np.sum(w * fe)),
+                      at_bound=best.at_bound, searched=best.searched)

@@ -7,15 +7,20 @@ surface, which reproduces the real-time constant colour ``C`` exactly in the tra
 coefficients, lit by the same sky and sun. A second comparison shows the real-time image itself
 against the medium (it adds everything else the path tracer does, e.g. inter-reflections).
 
-The constant colour that would fit the medium best follows in least squares from the per-pixel
-transmittance ``1 - F`` (exact Fresnel of the matched reference): with ``L_emitter(C) = A + (1-F) C``,
-``C* = C + sum (1-F)(L_medium - L_emitter) / sum (1-F)^2`` per channel.
+The constant colour that would fit the medium best is the inverse-variance weighted least-squares
+mean of :func:`ocean_ref.analysis.deep.fit_constant_colour` (``L_emitter(C) = A + (1-F) C``, ``1 - F``
+from the matched reference's exact Fresnel), never worse than the scene's colour on that objective
+(both reported), each channel with its 95 % interval from refits with one group of paired passes
+left out (:func:`ocean_ref.analysis.optimum.refit_intervals`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..analysis.deep import fit_constant_colour, variance_weights
+from ..analysis.optimum import refit_intervals
+from ..metrics.intervals import combine
 from .base import BASE, Comparison, ExperimentResult, Renders, paired_variance, water_mask, with_base
 from .registry import Experiment, register
 
@@ -34,20 +39,33 @@ def run(r: Renders) -> ExperimentResult:
     ]
     C = np.asarray(r.scene.water.deep_colour, np.float64)
     T = 1.0 - np.asarray(matched.layers["fresnel"], np.float64)[water]  # transmitted fraction 1 - F
-    dL = (np.asarray(med.rgb, np.float64) - np.asarray(emit.rgb, np.float64))[water]
-    den = float(np.sum(T * T))
-    c_fit = C + (np.sum(T[:, None] * dL, axis=0) / den if den > 0 else 0.0)
+    w = variance_weights(np.asarray(comps[0].variance, np.float64)[water])
+
+    def fit(keep):  # the fit from the paired passes ``keep`` of both renders (weights held fixed)
+        e, m = (combine(x.pass_means, x.pass_counts, keep)[water] for x in (emit, med))
+        return fit_constant_colour(C, T, e, m, w)
+
+    best = fit(None)
+    iv = refit_intervals(lambda keep: fit(keep).colour, len(emit.pass_counts), spp=sum(emit.pass_counts))
     numbers = {
         "deep_colour": C.tolist(),
-        "best_constant_colour": np.maximum(c_fit, 0.0).tolist(),
+        "best_constant_colour": list(best.colour),
+        "best_constant_colour_interval": [i.to_dict() for i in iv],
+        "fit": best.to_dict(),
+        "fit_objective": "sum w (L_emitter(C) - L_medium)^2 per channel over water pixels, w = 1 / variance "
+                         "of the paired difference (floored at its median)",
         "absorption_per_m": list(r.scene.water.absorption),
         "scattering_per_m": list(r.scene.water.scattering),
         "mean_water_radiance_emitter": np.mean(np.asarray(emit.rgb)[water], axis=0).tolist(),
         "mean_water_radiance_medium": np.mean(np.asarray(med.rgb)[water], axis=0).tolist(),
     }
-    notes = [f"The constant colour closest to the medium for this view is "
-             f"({', '.join(f'{x:.3f}' for x in np.maximum(c_fit, 0))}) against the scene's "
-             f"({', '.join(f'{x:.3f}' for x in C)}) (least squares over water pixels, weights 1 - F)."]
+    clipped = [k for k, b in zip("RGB", best.at_bound, strict=True) if b]
+    notes = [f"The constant colour closest to the medium for this view is ({', '.join(i.text() for i in iv)}) "
+             f"against the scene's ({', '.join(f'{x:.3f}' for x in C)}): inverse-variance weighted least "
+             f"squares over the water pixels (weighted RMS {best.rms:.4g} against {best.rms_given:.4g} for the "
+             "scene's colour), 95 % intervals from refits with pass groups left out."
+             + (f" Channel(s) {', '.join(clipped)} at bound 0 (the unconstrained minimum is negative)."
+                if clipped else "")]
     return ExperimentResult(
         name="deep", isolates="deep-water term: constant colour vs light transmitted through a water body",
         test_label="physical twin, constant deep colour (emitter C eta^2 under the surface)",

@@ -19,7 +19,10 @@ get more passes, up to :data:`MAX_SPP_FACTOR` times the compare's spp. Metrics c
 only (the thesis fogs the water, not the skybox). The fog colour and density that would fit the
 medium best come from :func:`ocean_ref.analysis.fog.fit_exp2_fog`, least squares over the water
 pixels averaged in bins of distance (the fog factor depends on distance alone, and the averages are
-free of most of the path tracer's noise).
+free of most of the path tracer's noise). That fit is a real minimum of its objective (the scene's
+fog is one of its candidates, so it never loses to it; a density on the edge of the widest search is
+reported as "at bound"), and its colour and density carry 95 % intervals from refits with one group of
+paired passes left out (:func:`ocean_ref.analysis.optimum.refit_intervals`).
 """
 
 from __future__ import annotations
@@ -27,13 +30,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.fog import apply_exp2_fog, fit_exp2_fog
+from ..analysis.optimum import refit_intervals
+from ..metrics.intervals import combine
 from ..metrics.noise import noise_below_error, noise_summary
 from . import plots
 from .base import Comparison, ExperimentResult, Figure, Renders, paired_variance, water_mask, with_base
 from .registry import Experiment, register
 
 FIT_BINS = 64
-FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho]
+FIT_RANGE = 30.0  # the density is searched within [rho / 30, 30 rho] first,
+FIT_LIMIT = 1e4  # widened up to [rho / 1e4, 1e4 rho] where the minimum is on an edge
 # Fog density (per m) of the un-fogged side: 2^(-CLEAR_DENSITY d) = 1 - 7e-10 d/km, 1 in float32 over
 # any fog sphere below 80 km, while volpath still samples the medium as in the fogged scene
 CLEAR_DENSITY = 1e-12
@@ -51,9 +57,10 @@ def _fit_binned(L0, Lobs, d, water, given):
     rho = given[1]
     # a search around the scene's density: a fog too weak to see in this view otherwise drifts to
     # rho -> 0 with an unbounded colour (the product c (1 - f) is all the data determine)
-    rng = (rho / FIT_RANGE, rho * FIT_RANGE) if rho > 0 else (1e-7, 10.0)
+    rng, lim = ((rho / FIT_RANGE, rho * FIT_RANGE), (rho / FIT_LIMIT, rho * FIT_LIMIT)) if rho > 0 else \
+        ((1e-7, 10.0), (1e-9, 1e3))
     if dw.size < 2 * FIT_BINS:
-        return fit_exp2_fog(L0, Lobs, d, mask=water, given=given, density_range=rng)
+        return fit_exp2_fog(L0, Lobs, d, mask=water, given=given, density_range=rng, density_limits=lim)
     edges = np.unique(np.quantile(dw, np.linspace(0.0, 1.0, FIT_BINS + 1)))
     idx = np.clip(np.searchsorted(edges, dw, side="right") - 1, 0, edges.size - 2)
     cnt = np.bincount(idx, minlength=edges.size - 1).astype(np.float64)
@@ -64,7 +71,8 @@ def _fit_binned(L0, Lobs, d, water, given):
 
     Lb = np.stack([means(L0[water][:, k]) for k in range(3)], -1)
     Ob = np.stack([means(Lobs[water][:, k]) for k in range(3)], -1)
-    return fit_exp2_fog(Lb, Ob, means(dw), weights=cnt[keep], given=given, density_range=rng)
+    return fit_exp2_fog(Lb, Ob, means(dw), weights=cnt[keep], given=given, density_range=rng,
+                        density_limits=lim)
 
 
 def run(r: Renders) -> ExperimentResult:
@@ -123,24 +131,39 @@ def run(r: Renders) -> ExperimentResult:
         figures = [Figure("fog_error_vs_distance", png, "Error of the fog term against distance")]
     else:
         figures = []
+
+    def refit(keep):  # colour and density from the paired passes ``keep`` of both renders
+        f_ = _fit_binned(combine(clear.pass_means, clear.pass_counts, keep),
+                         combine(fogged.pass_means, fogged.pass_counts, keep), d, water, (tuple(c), rho))
+        return (*f_.colour, f_.density)
+
+    iv = refit_intervals(refit, len(clear.pass_counts), spp=rounds[-1])
     numbers = {"fog_colour": c.tolist(), "fog_density": rho, "fit": fit.to_dict(), "spp": rounds[-1],
+               "fit_colour_interval": [i.to_dict() for i in iv[:3]], "fit_density_interval": iv[3].to_dict(),
+               "fit_objective": "sum over distance bins of pixel count x (binned exp2 model - binned medium)^2",
+               "fit_beats_scene_fog": bool(fit.rms <= fit.rms_given),
                "spp_rounds": rounds,
                "sigma_t_per_m": rho * float(np.log(2.0)),
                "max_water_distance_m": float(dw.max()) if dw.size else None}
-    notes = [f"Best fit: colour ({', '.join(f'{x:.3f}' for x in fit.colour)}), density {fit.density:.3g} "
-             f"per m (RMS of the distance-binned means {fit.rms:.4f}; the scene's fog: {fit.rms_given:.4f}).",
+    bound = {"lower": "at the lower bound", "upper": "at the upper bound"}.get(fit.at_bound, "")
+    notes = [f"Best fit: colour ({', '.join(i.text() for i in iv[:3])}), density {iv[3].text()} per m"
+             + (f" ({bound} {fit.density:.3g} of the widest search [{fit.searched[0]:.3g}, "
+                f"{fit.searched[1]:.3g}]: not determined)" if bound else "")
+             + f"; RMS of the distance-binned means {fit.rms:.4g} against {fit.rms_given:.4g} for the scene's "
+             "fog (the fit's objective; the scene's fog is one of its candidates), 95 % intervals from refits "
+             "with pass groups left out.",
              "Water pixels only: the real-time fog leaves the skybox clear.",
              f"Both sides rendered with {rounds[-1]} spp in {len(clear.pass_counts)} paired passes (common "
              f"random numbers: the un-fogged side is the same volpath scene with a vanishing fog, density "
              f"{CLEAR_DENSITY:g}/m); the noise is that of the difference test - reference, estimated "
              "between the paired passes."]
-    lo_hi = (rho / FIT_RANGE, rho * FIT_RANGE)
-    at_bound = rho > 0 and min(abs(np.log(fit.density / b)) for b in lo_hi) < 1e-3
-    numbers["fit_density_at_search_bound"] = bool(at_bound)
-    if not fit.identifiable or at_bound:
+    numbers["fit_density_at_search_bound"] = fit.at_bound
+    if not fit.identifiable or fit.at_bound:
         notes.append("The fog is too weak in this view (fog factor near 1) for its colour and density to be "
-                     "determined separately: the fit sits at the edge of its search range; only the product "
-                     "c (1 - f) is measured.")
+                     "determined separately: only the product c (1 - f) is measured."
+                     if fit.at_bound == "lower" or not fit.identifiable else
+                     "The fog is saturated in this view (fog factor near 0 over the water): the density is "
+                     "only bounded from below.")
     return ExperimentResult(
         name="fog", isolates="fog: exp2 toward a constant colour vs a participating medium",
         test_label="physical twin without fog (volpath, vanishing fog medium) + the real-time exp2 fog",

@@ -69,6 +69,7 @@ def run(r: Renders) -> ExperimentResult:
         "angle_histogram": {"edges_deg": edges.tolist(), "counts": counts.astype(int).tolist()},
         "view_mean_incidence_deg": float(np.mean(theta[water])) if water.any() else None,
         "fit_view_samples": "one sample of cos(theta) per water pixel (the histogram is for display)",
+        "fit_interval": "exact: the fits read the matched reference (pixel centres, no Monte Carlo noise)",
     }
     notes = [
         "Hemisphere fits: 'solid_angle' weights every direction of the hemisphere equally "
@@ -83,6 +84,10 @@ def run(r: Renders) -> ExperimentResult:
         f"{fit_solid.rms_best:.4f}); cosine-weighted {fit_cos.p_best:.3f} (RMS {fit_cos.rms_best:.4f}). "
         "No power term reaches F0 = 0.02 at normal incidence, so part of the residual is irreducible.",
     ]
+    notes += [f"The best p of '{label}' is at the {f.at_bound} bound {f.p_best:.4g} of the widest search "
+              f"[{f.searched[0]:g}, {f.searched[1]:g}]: the error keeps falling beyond it."
+              for f, label in zip((fit_view, fit_img, fit_solid, fit_cos), (lb for _, lb in FITS), strict=True)
+              if f.at_bound]
     layers = {"incidence_deg": np.where(water, theta, 0.0).astype(np.float32),
               "F_exact": np.asarray(ref.layers["fresnel"], np.float32),
               "F_power": np.asarray(g_pow.layers["fresnel"], np.float32)}
@@ -98,10 +103,10 @@ def run(r: Renders) -> ExperimentResult:
 
 def tables(numbers: dict) -> list[Table]:
     """The report's table of the exponent fits: best p and its residuals against the exact term."""
-    rows = [[label, f["p_best"], f["rms_best"], f["max_abs_best"], f["rms_scene"], f["rms_schlick"],
-             f["mean_f_exact"]] for f, label in ((numbers[k], label) for k, label in FITS)]
-    cols = ["weighting", "best p", "RMS(F) best p", "max|dF| best p", f"RMS(F) p={numbers['p_scene']:g}",
-            "RMS(F) Schlick", "mean exact F"]
+    rows = [[label, f["p_best"], f.get("at_bound") or "-", f["rms_best"], f["max_abs_best"], f["rms_scene"],
+             f["rms_schlick"], f["mean_f_exact"]] for f, label in ((numbers[k], label) for k, label in FITS)]
+    cols = ["weighting", "best p", "at bound", "RMS(F) best p", "max|dF| best p",
+            f"RMS(F) p={numbers['p_scene']:g}", "RMS(F) Schlick", "mean exact F"]
     return [Table(cols, rows, "best exponent of (1 - cos)^p against the exact Fresnel term")]
 
 
