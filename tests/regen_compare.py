@@ -27,6 +27,12 @@ the stored full-size run (it takes minutes) and measures only the seed spread ag
 commit::
 
     .venv/bin/python -m tests.regen_compare --write-tolerances [--keep-calibration]
+
+``--experiments a,b`` (with either form) measures only those experiments (and the control, which
+always runs) and merges their prices into the stored baselines, the other experiments' stored prices
+kept as they are: for a new experiment, whose change touches no other price::
+
+    .venv/bin/python -m tests.regen_compare --write-tolerances --experiments reflection
 """
 
 from __future__ import annotations
@@ -68,21 +74,28 @@ def environment() -> dict:
     return {"variant": variant, "gl_renderer": gl}
 
 
-def run_small(path: Path, out_dir: Path, seed: int | None = None):
+def run_small(path: Path, out_dir: Path, seed: int | None = None, experiments="all"):
     """The regression compare of one scene file (every experiment, small, no report), at the scene's
     own reference seed or at ``seed``."""
     from ocean_ref.experiments import run_compare
 
     overrides = [] if seed is None else [f"reference.seed={int(seed)}"]
-    return run_compare(path, out_dir=out_dir, spp=SPP, size=SIZE, experiments="all", progress=False,
+    return run_compare(path, out_dir=out_dir, spp=SPP, size=SIZE, experiments=experiments, progress=False,
                        write_report=False, overrides=overrides)
+
+
+def merged(old: dict | None, new: dict, only) -> dict:
+    """``new`` headline entries of the experiments ``only`` (all when None) over the ``old`` ones."""
+    if only is None or old is None:
+        return new
+    return {**old, **{k: v for k, v in new.items() if k in only}}
 
 
 def headline(metrics: dict) -> dict:
     return {name: e["comparisons"][0]["metrics"] for name, e in metrics["experiments"].items()}
 
 
-def regenerate(names: list[str]) -> None:
+def regenerate(names: list[str], only=None) -> None:
     import tempfile
 
     import numpy as np
@@ -93,21 +106,20 @@ def regenerate(names: list[str]) -> None:
         if names and path.stem not in names:
             continue
         with tempfile.TemporaryDirectory() as tmp:
-            res = run_small(path, Path(tmp))
+            res = run_small(path, Path(tmp), experiments=only or "all")
+        old = BASELINE_DIR / f"{path.stem}.json"
+        prev = json.loads(old.read_text()) if old.is_file() else {}
         data = {
             "metadata": {"scene": path.stem, "scene_digest": res.metrics["scene_digest"], "size": list(SIZE),
                          "spp": SPP, "seed": res.metrics["seed"], **env,
                          "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                          "command": "python -m tests.regen_compare " + " ".join(names),
                          "numpy": np.__version__},
-            "headline": headline(res.metrics),
+            "headline": merged(prev.get("headline"), headline(res.metrics), only),
         }
         # the runs behind the tolerance bounds (full-size calibration, seed spread) are refreshed only
         # by --write-tolerances
-        old = BASELINE_DIR / f"{path.stem}.json"
-        if old.is_file():
-            prev = json.loads(old.read_text())
-            data.update({k: prev[k] for k in ("calibration", "seed_spread") if k in prev})
+        data.update({k: prev[k] for k in ("calibration", "seed_spread") if k in prev})
         (BASELINE_DIR / f"{path.stem}.json").write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
         print(f"[{path.stem}] -> {BASELINE_DIR / (path.stem + '.json')}")
         for exp, m in data["headline"].items():
@@ -120,7 +132,7 @@ TOLERANCE_FILE = ROOT / "tolerances.toml"
 MARK = "# --- per-scene bounds written by `python -m tests.regen_compare --write-tolerances` ---"
 
 
-def calibrate(f: Path) -> dict:
+def calibrate(f: Path, only=None) -> dict:
     """Run the full-size compare of a baseline's scene (its defaults) and store it as ``calibration``."""
     import tempfile
 
@@ -129,15 +141,17 @@ def calibrate(f: Path) -> dict:
     data = json.loads(f.read_text())
     path = ROOT / "scenes" / f"{data['metadata']['scene']}.toml"
     with tempfile.TemporaryDirectory() as tmp:
-        res = run_compare(path, out_dir=Path(tmp), experiments="all", progress=False, write_report=False)
+        res = run_compare(path, out_dir=Path(tmp), experiments=only or "all", progress=False,
+                          write_report=False)
     data["calibration"] = {"size": list(res.metrics["size"]), "spp": res.metrics["spp"],
-                           "headline": headline(res.metrics)}
+                           "headline": merged(data.get("calibration", {}).get("headline"),
+                                              headline(res.metrics), only)}
     f.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     print(f"[{path.stem}] calibrated at {res.metrics['size']} / {res.metrics['spp']} spp")
     return data
 
 
-def seed_spread(f: Path) -> dict:
+def seed_spread(f: Path, only=None) -> dict:
     """Run the regression compare of a baseline's scene at every seed of :data:`SPREAD_SEEDS` and store
     the headline metrics as ``seed_spread`` (``{experiment: {metric: [one value per seed]}}``)."""
     import tempfile
@@ -147,10 +161,10 @@ def seed_spread(f: Path) -> dict:
     runs = []
     for seed in SPREAD_SEEDS:
         with tempfile.TemporaryDirectory() as tmp:
-            runs.append(headline(run_small(path, Path(tmp), seed).metrics))
+            runs.append(headline(run_small(path, Path(tmp), seed, only or "all").metrics))
+    spread = {exp: {k: [r[exp][k] for r in runs] for k in JUDGED} for exp in runs[0]}
     data["seed_spread"] = {"seeds": list(SPREAD_SEEDS), "size": list(SIZE), "spp": SPP,
-                           "headline": {exp: {k: [r[exp][k] for r in runs] for k in JUDGED}
-                                        for exp in runs[0]}}
+                           "headline": merged(data.get("seed_spread", {}).get("headline"), spread, only)}
     f.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     print(f"[{path.stem}] seed spread over seeds {list(SPREAD_SEEDS)}")
     return data
@@ -168,15 +182,15 @@ def price_interval(prices: list[float]) -> tuple[float, float]:
     return float(f"{min(prices) / WIDEN:.3g}"), float(f"{max(prices) * WIDEN:.3g}")
 
 
-def write_tolerances(recalibrate: bool = True) -> None:
+def write_tolerances(recalibrate: bool = True, only=None) -> None:
     """Rewrite the per-scene compare bounds: the two-sided :func:`price_interval` of each price."""
     text = TOLERANCE_FILE.read_text()
     head = text.split(MARK)[0].rstrip() + "\n\n" + MARK + "\n"
     out = []
     for f in sorted(BASELINE_DIR.glob("*.json")):
         if recalibrate:
-            calibrate(f)
-        data = seed_spread(f)
+            calibrate(f, only)
+        data = seed_spread(f, only)
         meta, cal = data["metadata"], data["calibration"]
         small = f"{meta['size'][0]}x{meta['size'][1]} {meta['spp']} spp"
         full = f"{cal['size'][0]}x{cal['size'][1]} {cal['spp']} spp"
@@ -201,13 +215,18 @@ def write_tolerances(recalibrate: bool = True) -> None:
 
 if __name__ == "__main__":
     args = sys.argv[1:]
+    only = None
+    if "--experiments" in args:
+        i = args.index("--experiments")
+        only = [e for e in args[i + 1].split(",") if e]
+        del args[i:i + 2]
     if "--write-tolerances" in args:
         args.remove("--write-tolerances")
         keep = "--keep-calibration" in args
         if keep:
             args.remove("--keep-calibration")
-        if args:
-            regenerate(args)
-        write_tolerances(recalibrate=not keep)
+        if args or only:
+            regenerate(args, only)
+        write_tolerances(recalibrate=not keep, only=only)
     else:
-        regenerate(args)
+        regenerate(args, only)

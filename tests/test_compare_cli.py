@@ -410,4 +410,4 @@ def test_price_intervals_are_the_stated_rule_of_the_stored_prices():
                     moved = {k: factor * rc.measured_prices(data, exp, k)[i] for k in rc.JUDGED}
                     assert tol.check(moved, scene, exp), (scene, exp, factor, moved)
             seen += 1
-    assert seen == 5 * len(rc.scene_files())
+    assert seen == 6 * len(rc.scene_files())

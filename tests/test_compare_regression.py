@@ -35,7 +35,7 @@ def env():
 def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     res = rc.run_small(path, tmp_path)
     head = rc.headline(res.metrics)
-    assert list(head) == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+    assert list(head) == ["control", "fresnel", "deep", "foam", "fog", "specular", "reflection"]
 
     # 1. tolerances.toml: no violation; the bounds of the priced shortcuts come from reasoned overrides
     tol = load_tolerances()
@@ -49,7 +49,7 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     assert head["control"]["mae"] < tol.bounds(path.stem, "control")["mae"].upper
     assert res.trustworthy
     # each priced shortcut costs more than the alignment error (else the experiment measures nothing)
-    for exp in ("fresnel", "deep", "fog", "specular"):
+    for exp in ("fresnel", "deep", "fog", "specular", "reflection"):
         assert head[exp]["mae"] > head["control"]["mae"], exp
 
     # 3. the stored baseline

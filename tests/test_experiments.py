@@ -22,7 +22,7 @@ SIZE = (160, 90)
 
 
 def test_parse_experiments_and_size():
-    assert parse_experiments("all") == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+    assert parse_experiments("all") == ["control", "fresnel", "deep", "foam", "fog", "specular", "reflection"]
     assert parse_experiments("fog,fresnel") == ["control", "fresnel", "fog"]  # control first, fixed order
     assert parse_experiments(["foam"]) == ["control", "foam"]
     with pytest.raises(UsageError, match="unknown experiment 'glare'.*allowed: all, control"):
@@ -363,3 +363,66 @@ def test_fits_are_optima_with_intervals(tmp_path, sky):
     assert [iv["value"] for iv in deep["best_constant_colour_interval"]] == pytest.approx(d["colour"], rel=1e-4)
     assert all(0 <= iv["half_width"] < np.inf for iv in deep["best_constant_colour_interval"])
     print(sky, f, fog["fit_density_interval"], d, deep["best_constant_colour_interval"])
+
+
+def test_reflection_rays_known_answers():
+    from ocean_ref.experiments.reflection import reflection_rays
+
+    eye = np.array([0.0, 2.0, 0.0])
+    P = np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 4.0]])
+    R, I = reflection_rays(P, np.array([[0.0, 1.0, 0.0]] * 2), eye)
+    np.testing.assert_allclose(R, I * [1.0, -1.0, 1.0], atol=1e-15)  # a flat mirror flips y only
+    n = np.array([[0.0, 0.6, -0.8]] * 2)
+    R, I = reflection_rays(P, n * 5.0, eye)  # normals need not be unit
+    np.testing.assert_allclose(np.linalg.norm(R, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(np.sum(R * n, 1), -np.sum(I * n, 1), atol=1e-15)  # equal angles
+    np.testing.assert_allclose(np.sum(np.cross(I, n) * R, 1), 0.0, atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def low_calm_reflection():
+    """The issue's case: a low camera (1 m) over the Perlin waves of scenes/calm.toml, 64x36, 8 spp."""
+    from ocean_ref.experiments import EXPERIMENTS
+    from ocean_ref.experiments.base import Renders
+
+    sc = load_scene(ROOT / "scenes" / "calm.toml", ["camera.eye=[0.0, 1.0, 0.0]"])
+    r = Renders(sc, (64, 36), float(sc.time.t), 8, progress=False)
+    return EXPERIMENTS["reflection"].run(r)
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_reflection_isolates_the_inter_reflection_term(low_calm_reflection):
+    """Where every reflection of a pixel's footprint reaches the sky above the horizon the two sides are
+    the same estimator with the same pass seeds (|d| at float32 rounding); where a reflection meets a
+    wave or the surface or points below the horizon, the single-bounce lookup's error is large, and
+    the real-time lookup is brighter than what the traced reflection sees."""
+    res = low_calm_reflection
+    n = res.numbers
+    head, shortcut, exact = res.comparisons
+    assert n["occluded_pixels"] > 0 and n["below_horizon_pixels"] > 0 and n["shortcut_pixels"] > 0
+    assert n["shortcut_pixels"] + int(exact.mask.sum()) == n["water_pixels"] == int(head.mask.sum())
+    d = np.abs(np.asarray(exact.test) - np.asarray(exact.reference))[exact.mask]
+    assert d.max() < 1e-5
+    err = np.abs(np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
+    assert err.mean() > 1e3 * max(d.mean(), 1e-9) and err.mean() > 0.05
+    signed = (np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
+    stderr = np.sqrt(np.sum(np.asarray(shortcut.variance)[shortcut.mask])) / signed.size
+    assert signed.mean() > 4.0 * stderr  # the sky lookup is brighter than the wave it stands for
+    assert n["mae_occluded_pixels"] > 0.05 and n["traced_max_depth"] == 8
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_reflection_on_a_flat_sea_is_free():
+    """A flat sea seen from above: no reflection is occluded, points into the surface or below the
+    horizon, so the shortcut costs nothing (both sides the same samples)."""
+    from ocean_ref.experiments import EXPERIMENTS
+    from ocean_ref.experiments.base import Renders
+
+    sc = load_scene(ROOT / "scenes" / "calm.toml", ['waves.strategy="flat"'])
+    r = Renders(sc, (64, 36), float(sc.time.t), 4, progress=False)
+    res = EXPERIMENTS["reflection"].run(r)
+    assert res.numbers["shortcut_pixels"] == 0 and res.numbers["water_pixels"] > 1000
+    h = res.headline
+    assert np.abs(np.asarray(h.test) - np.asarray(h.reference))[h.mask].max() < 1e-5

@@ -30,7 +30,7 @@ Two modes, chosen by the first argument:
 
 * ocean-ref compare SCENE.toml [--spp N] [--size WxH] [--time T] [--experiments LIST] [--set k=v]:
 renders the scene with both renderers and runs the experiments (control, fresnel, deep, foam, fog,
-specular) into DIR (default reports/SCENE/).
+specular, reflection) into DIR (default reports/SCENE/).
 
 * ocean-ref compare TEST.exr REFERENCE.exr: compares any two EXR images of one size and the same colour
 channels. A variance (or reference_variance) layer of REFERENCE enables outside_noise_fraction and the
@@ -125,7 +125,7 @@ def compare_cmd(
     size: Annotated[str | None, typer.Option("--size", help="scene mode: image size WxH")] = None,
     time_: Annotated[float | None, typer.Option("--time", help="scene mode: simulation time (s)")] = None,
     experiments: Annotated[str | None, typer.Option(
-        "--experiments", help="scene mode: fresnel,deep,foam,fog,specular or all")] = None,
+        "--experiments", help="scene mode: fresnel,deep,foam,fog,specular,reflection or all")] = None,
     set_: Annotated[list[str] | None, typer.Option(
         "--set", help="scene mode: override, section.key=value (repeatable)")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress on stderr")] = False,

@@ -88,6 +88,16 @@ class Renders:
         self._ref: dict = {}
         self._twin = None
 
+    @property
+    def twin(self):
+        """The Mitsuba twin behind the reference renders (its geometry holds the current Frame's mesh
+        once a reference was rendered), e.g. for ray tests against the water."""
+        if self._twin is None:
+            from ..twin.render import Twin
+
+            self._twin = Twin(self.variant)
+        return self._twin
+
     def say(self, msg: str) -> None:
         if self.progress:
             print(f"ocean-ref compare: {msg}", file=sys.stderr, flush=True)
