@@ -113,7 +113,7 @@ def regenerate(names: list[str], only=None) -> None:
             "metadata": {"scene": path.stem, "scene_digest": res.metrics["scene_digest"], "size": list(SIZE),
                          "spp": SPP, "seed": res.metrics["seed"], **env,
                          "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-                         "command": "python -m tests.regen_compare " + " ".join(names),
+                         "command": " ".join(["python -m tests.regen_compare", *sys.argv[1:]]),
                          "numpy": np.__version__},
             "headline": merged(prev.get("headline"), headline(res.metrics), only),
         }

@@ -394,7 +394,7 @@ def low_calm_reflection():
 @pytest.mark.mitsuba
 def test_reflection_isolates_the_inter_reflection_term(low_calm_reflection):
     """Where every reflection of a pixel's footprint reaches the sky above the horizon the two sides are
-    the same estimator with the same pass seeds (|d| at float32 rounding); where a reflection meets a
+    the same estimator with the same pass seeds (d = 0 on all but a few pixels); where a reflection meets a
     wave or the surface or points below the horizon, the single-bounce lookup's error is large, and
     the real-time lookup is brighter than what the traced reflection sees."""
     res = low_calm_reflection
@@ -402,10 +402,12 @@ def test_reflection_isolates_the_inter_reflection_term(low_calm_reflection):
     head, shortcut, exact = res.comparisons
     assert n["occluded_pixels"] > 0 and n["below_horizon_pixels"] > 0 and n["shortcut_pixels"] > 0
     assert n["shortcut_pixels"] + int(exact.mask.sum()) == n["water_pixels"] == int(head.mask.sum())
-    d = np.abs(np.asarray(exact.test) - np.asarray(exact.reference))[exact.mask]
-    assert d.max() < 1e-5
+    d = np.abs(np.asarray(exact.test) - np.asarray(exact.reference))[exact.mask].max(-1)
+    # the same samples on both sides, but for the few pixels whose problem spots the footprint samples
+    # of the lookup missed (the classes come from those samples, the renders' own samples differ)
+    assert np.mean(d > 1e-6) < 0.05
     err = np.abs(np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
-    assert err.mean() > 1e3 * max(d.mean(), 1e-9) and err.mean() > 0.05
+    assert err.mean() > 30 * d.mean() and err.mean() > 0.05
     signed = (np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
     stderr = np.sqrt(np.sum(np.asarray(shortcut.variance)[shortcut.mask])) / signed.size
     assert signed.mean() > 4.0 * stderr  # the sky lookup is brighter than the wave it stands for

@@ -40,13 +40,12 @@ import numpy as np
 
 from realtime.shading_terms import FRESNEL
 
-from ..metrics.intervals import combine
 from .base import BASE, Comparison, ExperimentResult, Renders, paired_variance, water_mask, with_base
 from .registry import Experiment, register
 
 SINGLE_BOUNCE_DEPTH = 2  # Mitsuba's max_depth of camera -> water -> what the next ray meets
 MIN_TRACED_DEPTH = 3  # at least one wave-to-wave inter-reflection on the traced side
-SUBSAMPLES_PER_PASS = 2  # jittered footprint positions of the lookup per reference pass
+SUBSAMPLES_PER_PASS = 1  # jittered footprint positions of the lookup per reference pass (16 passes: 16)
 
 
 def reflection_rays(P: np.ndarray, N: np.ndarray, eye) -> tuple[np.ndarray, np.ndarray]:
@@ -107,8 +106,8 @@ def footprint_samples(mi, scene, frame, n: int, rng) -> Footprint:
         hit = scene.ray_intersect(si.spawn_ray(mi.Vector3f(Rall[:, 0], Rall[:, 1], Rall[:, 2])))
         met = np.array(hit.is_valid())[on]
         emitter = np.array(hit.shape.is_emitter())[on] & met
-        X = np.where(emitter[:, None], C_emit, 0.0)
-        corr = np.where(met[:, None], F[:, None] * (frame.environment.lookup(R) - X), 0.0)
+        corr = np.zeros((len(R), 3))
+        corr[met] = F[met, None] * (frame.environment.lookup(R[met]) - np.where(emitter[met, None], C_emit, 0.0))
         ng = np.array(si.n, np.float64).reshape(3, -1).T[on]
         out.correction[on] += corr / n
         out.water[on] += 1
@@ -134,6 +133,7 @@ def run(r: Renders) -> ExperimentResult:
     # per pass of the single-bounce render, its own footprint samples of the lookup correction (so
     # the correction's sampling noise is in the paired passes' variance); seeded by the scene's seed
     from ..twin.physical import PhysicalScene
+    from ..twin.render import combine_passes
 
     base_frame = r.frame_with(BASE)
     mi = r.twin.mi
@@ -142,7 +142,7 @@ def run(r: Renders) -> ExperimentResult:
     samples = [footprint_samples(mi, scene, base_frame, SUBSAMPLES_PER_PASS, rng) for _ in single.pass_counts]
     test_passes = [np.asarray(m, np.float64) + s_.correction for m, s_ in zip(single.pass_means, samples,
                                                                               strict=True)]
-    test = combine(test_passes, single.pass_counts)
+    test = combine_passes(test_passes, single.pass_counts)[0]  # as the twin combines the reference's
     var = paired_variance(test_passes, traced.pass_means, single.pass_counts)
     n_on = sum(s_.water for s_ in samples)
 
