@@ -10,14 +10,23 @@ from typing import Annotated
 
 import typer
 
-from realtime.scene import STRATEGIES, load_scene
+from realtime.scene import SCHEMA, STRATEGIES, load_scene
 
 from ..args import parse_size
 from ..errors import UsageError
 from ..provenance import package_versions as _versions
 from . import app, guarded
-from .options import SetOption, SizeOption, TimeOption
+from .options import (
+    SetOption,
+    SizeOption,
+    StrictOption,
+    TimeOption,
+    check_sun,
+    print_notes,
+    strategy_override,
+)
 
+TIME_MAX = float(SCHEMA["time"]["t"].hi)  # the bound of time.t, whose note says why
 EXR_LAYERS = ("RGB", "P", "N", "foam", "fresnel", "fog", "distance", "mask")
 
 
@@ -66,6 +75,7 @@ def capture_cmd(
     env_lookup: Annotated[str, typer.Option("--env-lookup", help="sky lookup: equirect (Mitsuba's "
                                             "mapping, as the comparison uses) | cube (the thesis' cube "
                                             "map resampled from it)")] = "equirect",
+    strict: StrictOption = False,
 ) -> None:
     """Render SCENE headless and write a linear EXR (layers RGB, P, N, foam, fresnel, fog, distance,
     mask) and a tone-mapped sRGB PNG preview. Paths written go to stdout, progress to stderr."""
@@ -76,14 +86,12 @@ def capture_cmd(
     from realtime.ocean import build_frame
 
     wh = parse_size(size)
-    if time_ is not None and not (math.isfinite(time_) and time_ >= 0.0):
-        raise UsageError(f"--time must be a finite number of seconds >= 0 (got {time_!r})")
-    overrides = list(set_ or [])
-    if strategy is not None:
-        if strategy not in STRATEGIES:
-            raise UsageError(f"--strategy {strategy!r} is unknown; allowed: {' | '.join(STRATEGIES)}")
-        overrides.append(f'waves.strategy="{strategy}"')
+    if time_ is not None and not (math.isfinite(time_) and 0.0 <= time_ <= TIME_MAX):
+        raise UsageError(f"--time must be a finite number of seconds in [0, {TIME_MAX:g}] (got {time_!r}; "
+                         "the float32 shaders keep ~1e-6 rad of phase up to there, see time.t)")
+    overrides = list(set_ or []) + strategy_override(strategy)
     sc = load_scene(scene, overrides)
+    check_sun(sc, strict)
     k = int(sc.shading.supersample if supersample is None else supersample)
     if not 1 <= k <= 16:
         raise UsageError(f"--supersample must be in [1, 16] (got {k})")
@@ -94,12 +102,17 @@ def capture_cmd(
     r = shared_renderer(env_lookup)  # first: no EGL fails before any work
     t0 = time.perf_counter()
     frame = build_frame(sc, t=time_, size=wh)
+    print_notes("capture", frame.notes)
     t1 = time.perf_counter()
     res = capture(frame, supersample=k, renderer=r)
     t2 = time.perf_counter()
     print(f"capture: {sc.name} t={frame.time:g}s strategy={frame.strategy} {frame.camera.width}x"
           f"{frame.camera.height} supersample={k} env={env_lookup}: frame {t1 - t0:.2f}s, "
           f"render {t2 - t1:.2f}s ({renderer_string(r.ctx)})", file=sys.stderr)
+    if frame.waves is not None:  # the amplitudes actually drawn (after a cap), then every cap or break
+        print(f"capture: {frame.waves.describe()}", file=sys.stderr)
+    for note in frame.notes:
+        print(f"capture: note: {note}", file=sys.stderr)
     meta = capture_metadata(sc, frame, supersample=k, renderer=renderer_string(r.ctx),
                             command=" ".join(["ocean-ref"] + sys.argv[1:]))
     meta["env_lookup"] = env_lookup
