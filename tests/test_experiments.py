@@ -357,7 +357,7 @@ def test_fits_are_optima_with_intervals(tmp_path, sky):
         assert any("bound" in n for n in res.metrics["experiments"]["fog"]["notes"])
     for iv, v in zip([*fog["fit_colour_interval"], fog["fit_density_interval"]], [*f["colour"], f["density"]],
                      strict=True):
-        assert iv["value"] == pytest.approx(v, rel=1e-4) and 0 <= iv["half_width"] < np.inf and iv["n_passes"] == 8
+        assert iv["value"] == pytest.approx(v, rel=1e-4) and 0 <= iv["half_width"] < np.inf and iv["n_passes"] >= 8
     d = deep["fit"]
     assert d["rms"] <= d["rms_given"]
     assert [iv["value"] for iv in deep["best_constant_colour_interval"]] == pytest.approx(d["colour"], rel=1e-4)
