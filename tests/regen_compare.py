@@ -182,15 +182,16 @@ def price_interval(prices: list[float]) -> tuple[float, float]:
     return float(f"{min(prices) / WIDEN:.3g}"), float(f"{max(prices) * WIDEN:.3g}")
 
 
-def write_tolerances(recalibrate: bool = True, only=None) -> None:
-    """Rewrite the per-scene compare bounds: the two-sided :func:`price_interval` of each price."""
+def write_tolerances(recalibrate: bool = True, only=None, *, spread: bool = True) -> None:
+    """Rewrite the per-scene compare bounds: the two-sided :func:`price_interval` of each price
+    (``spread=False``: from the stored seed spreads, none measured again)."""
     text = TOLERANCE_FILE.read_text()
     head = text.split(MARK)[0].rstrip() + "\n\n" + MARK + "\n"
     out = []
     for f in sorted(BASELINE_DIR.glob("*.json")):
         if recalibrate:
             calibrate(f, only)
-        data = seed_spread(f, only)
+        data = seed_spread(f, only) if spread else json.loads(f.read_text())
         meta, cal = data["metadata"], data["calibration"]
         small = f"{meta['size'][0]}x{meta['size'][1]} {meta['spp']} spp"
         full = f"{cal['size'][0]}x{cal['size'][1]} {cal['spp']} spp"
@@ -198,6 +199,13 @@ def write_tolerances(recalibrate: bool = True, only=None) -> None:
         for exp in sorted(data["headline"]):
             if exp == "control":
                 continue  # the control is judged by the default bounds themselves
+            try:
+                for k in JUDGED:
+                    measured_prices(data, exp, k)
+            except KeyError:  # e.g. --experiments for a baseline whose other prices were never spread
+                print(f"[{meta['scene']}] {exp}: no seed spread or calibration stored, no bound written "
+                      f"(measure it: --write-tolerances --experiments {exp})")
+                continue
             out.append(f"[compare.{meta['scene']}.{exp}]")
             said = []
             for k, name in zip(JUDGED, ("MAE", "CIEDE2000"), strict=True):

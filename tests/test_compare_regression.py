@@ -49,8 +49,15 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     assert head["control"]["mae"] < tol.bounds(path.stem, "control")["mae"].upper
     assert res.trustworthy
     # each priced shortcut costs more than the alignment error (else the experiment measures nothing)
-    for exp in ("fresnel", "deep", "fog", "specular", "reflection"):
+    for exp in ("fresnel", "deep", "fog", "specular"):
         assert head[exp]["mae"] > head["control"]["mae"], exp
+    # the inter-reflections cost something wherever the waves occlude a reflection; a flat sea (the
+    # thesis' start) has none, and there the two sides are the same samples (a price of exactly 0)
+    n = res.metrics["experiments"]["reflection"]["numbers"]
+    if n["occluded_pixels"] + n["into_surface_pixels"]:
+        assert head["reflection"]["mae"] > head["control"]["mae"], n
+    else:
+        assert n["shortcut_pixels"] == 0 and head["reflection"]["mae"] == 0.0, n
 
     # 3. the stored baseline
     base_file = rc.BASELINE_DIR / f"{path.stem}.json"
