@@ -35,7 +35,7 @@ def env():
 def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     res = rc.run_small(path, tmp_path)
     head = rc.headline(res.metrics)
-    assert list(head) == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+    assert list(head) == ["control", "fresnel", "deep", "foam", "fog", "specular", "reflection"]
 
     # 1. tolerances.toml: no violation; the bounds of the priced shortcuts come from reasoned overrides
     tol = load_tolerances()
@@ -51,6 +51,13 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     # each priced shortcut costs more than the alignment error (else the experiment measures nothing)
     for exp in ("fresnel", "deep", "fog", "specular"):
         assert head[exp]["mae"] > head["control"]["mae"], exp
+    # the inter-reflections cost something wherever the waves occlude a reflection; a flat sea (the
+    # thesis' start) has none, and there the two sides are the same samples (a price of exactly 0)
+    n = res.metrics["experiments"]["reflection"]["numbers"]
+    if n["occluded_pixels"] + n["into_surface_pixels"]:
+        assert head["reflection"]["mae"] > head["control"]["mae"], n
+    else:
+        assert n["shortcut_pixels"] == 0 and head["reflection"]["mae"] == 0.0, n
 
     # 3. the stored baseline
     base_file = rc.BASELINE_DIR / f"{path.stem}.json"

@@ -104,11 +104,24 @@ class Renders:
         self._gl: dict = {}
         self._ref: dict = {}
         self._twin = None
+        # what an experiment derives from these renders and keeps across the convergence loop's runs
+        # (e.g. the reflection lookup's per-pass footprint samples), by experiment name
+        self.memo: dict = {}
 
     def pass_counts(self, passes: int) -> tuple[int, ...]:
         """Samples of each of the first ``passes`` passes (the plan, then passes of ``plan[0]``)."""
         n = int(passes)
         return self.plan[:n] + (self.plan[0],) * max(0, n - len(self.plan))
+
+    @property
+    def twin(self):
+        """The Mitsuba twin behind the reference renders (its geometry holds the current Frame's mesh
+        once a reference was rendered), e.g. for ray tests against the water."""
+        if self._twin is None:
+            from ..twin.render import Twin
+
+            self._twin = Twin(self.variant, sampler=self.sampler)
+        return self._twin
 
     def say(self, msg: str) -> None:
         if self.progress:
@@ -143,13 +156,6 @@ class Renders:
             self.timings.realtime_renders += 1
         return self._gl[k]
 
-    def _twin_(self):
-        if self._twin is None:
-            from ..twin.render import Twin
-
-            self._twin = Twin(self.variant, sampler=self.sampler)
-        return self._twin
-
     def reference(self, mode: str, **values):
         """The Mitsuba twin's render in ``mode`` (matched: pixel centres, deterministic; physical: passes).
 
@@ -166,7 +172,7 @@ class Renders:
             if k not in self._ref:
                 self.say(f"reference render (matched) {what}")
                 t0 = time.perf_counter()
-                self._ref[k] = self._twin_().render(self.frame_with(values), mode="matched", progress=False)
+                self._ref[k] = self.twin.render(self.frame_with(values), mode="matched", progress=False)
                 self.timings.reference += time.perf_counter() - t0
                 self.timings.reference_renders += 1
             return self._ref[k]
@@ -180,7 +186,7 @@ class Renders:
             # passes of one size are rendered together (the plan's first passes may differ by one sample)
             for n in sorted(set(counts), reverse=True):
                 m = sum(1 for c in counts if c == n)
-                r = self._twin_().render(self.frame_with(values), mode="physical", spp=n * m, passes=m,
+                r = self.twin.render(self.frame_with(values), mode="physical", spp=n * m, passes=m,
                                          seed=self.seed, progress=False, keep_passes=True,
                                          first_pass=k0)
                 have = r if have is None else _with_passes(have, (*have.pass_means, *r.pass_means),
