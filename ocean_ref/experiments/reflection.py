@@ -27,9 +27,16 @@ one instead would add the footprint average to the price.
 horizon (``R_y < 0``: the real-time lookup reads the sky map's lower hemisphere), whose spawned
 reflection meets a wave (occluded) and whose reflection points into the surface (``R . N_g < 0``);
 a pixel counts in a class when most of its samples do, and among the *shortcut* pixels when any
-does (the others are *exact*: there the test is the reference's own estimator). A reflection below the horizon that no wave
-occludes reads the lower hemisphere on *both* sides (the twin's sea ends at the mesh edge), so only
-the occluded ones differ. The low camera over Perlin waves is where these pixels matter.
+does (the others are *exact*: there the test is the reference's own estimator). A reflection below
+the horizon that no wave occludes reads the lower hemisphere on *both* sides (the twin's sea ends at
+the mesh edge), so only the occluded ones differ. The low camera over Perlin waves is where these
+pixels matter.
+
+**Passes.** Each pass of the test is the single-bounce render's pass plus that pass's own footprint
+samples (drawn from ``(pass_seed(seed, k), FOOTPRINT_STREAM)`` and kept in ``Renders.memo``), paired
+with the traced render's pass of the same seed: the headline ``rmse_unbiased`` and its interval come
+from these passes, and the compare's convergence loop extends both sides as for every path-traced
+experiment.
 """
 
 from __future__ import annotations
@@ -73,8 +80,8 @@ class Footprint:
 def footprint_samples(mi, scene, frame, n: int, rng) -> Footprint:
     """``n`` jittered camera rays per pixel through ``scene`` (the Mitsuba scene of the twin's physical
     mode for ``frame``: water, deep emitter and, with the sun separated, its far sphere, which counts as
-    sky): the correction the real-time lookup adds, and the pixel classes. ``frame`` is the Frame in the base shading (its Fresnel term is the exact one the renders
-    use).
+    sky): the correction the real-time lookup adds, and the pixel classes. ``frame`` is the Frame in
+    the base shading (its Fresnel term is the exact one the renders use).
     """
     from ..twin.physical import SUN_DISTANCE
     from ..twin.scene import barycentrics_on_rays
