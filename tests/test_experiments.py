@@ -22,7 +22,7 @@ SIZE = (160, 90)
 
 
 def test_parse_experiments_and_size():
-    assert parse_experiments("all") == ["control", "fresnel", "deep", "foam", "fog", "specular"]
+    assert parse_experiments("all") == ["control", "fresnel", "deep", "foam", "fog", "specular", "reflection"]
     assert parse_experiments("fog,fresnel") == ["control", "fresnel", "fog"]  # control first, fixed order
     assert parse_experiments(["foam"]) == ["control", "foam"]
     with pytest.raises(UsageError, match="unknown experiment 'glare'.*allowed: all, control"):
@@ -362,3 +362,151 @@ def test_specular_test_side_carries_no_mirrored_sun_samples():
         h = error_intervals(p.test, res.headline.test, p.reference, p.counts, w)["rmse_unbiased"]
     assert h.half_width < 0.2 * h.value, h  # resolved at 16 spp, 64x36
     assert len(res.comparisons) == 2 and "alone" in res.comparisons[1].label
+
+
+def _default_scene_under(tmp_path, sky) -> Path:
+    """The default scene under another sky (the sun's direction taken as the scene gives it)."""
+    from realtime.exr import write_exr
+
+    write_exr(tmp_path / "sky.exr", {"RGB": np.asarray(sky, np.float32)})
+    text = DEFAULT_SCENE.read_text().replace('file = "env/sky.exr"', 'file = "sky.exr"')
+    p = tmp_path / "other_sky.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+@pytest.mark.parametrize("sky", ["shipped", "rotated_scaled"])
+def test_fits_are_optima_with_intervals(tmp_path, sky):
+    """The best-fit fog and deep colour never lose to the scene's own values on their stated objectives,
+    on the shipped sky and on it turned by 120 degrees and scaled by 3 (another sun position and
+    brightness); a density on the edge of its search is reported, never passed off; each fitted value
+    carries a finite 95 % interval from the passes."""
+    if sky == "shipped":
+        scene = DEFAULT_SCENE
+    else:
+        env = read_exr(ROOT / "scenes" / "env" / "sky.exr").layers["RGB"]
+        scene = _default_scene_under(tmp_path, 3.0 * np.roll(env, env.shape[1] // 3, axis=1))
+    res = run_compare(scene, out_dir=tmp_path / "o", spp=8, size=(64, 36), experiments="deep,fog",
+                      progress=False, write_report=False)
+    fog, deep = (res.metrics["experiments"][k]["numbers"] for k in ("fog", "deep"))
+    f = fog["fit"]
+    assert f["rms"] <= f["rms_given"] and fog["fit_beats_scene_fog"]
+    lo, hi = f["searched"]
+    if f["at_bound"] is None:
+        assert lo < f["density"] < hi
+    else:
+        assert f["density"] == pytest.approx(lo if f["at_bound"] == "lower" else hi)
+        assert any("bound" in n for n in res.metrics["experiments"]["fog"]["notes"])
+    for iv, v in zip([*fog["fit_colour_interval"], fog["fit_density_interval"]], [*f["colour"], f["density"]],
+                     strict=True):
+        assert iv["value"] == pytest.approx(v, rel=1e-4) and 0 <= iv["half_width"] < np.inf and iv["n_passes"] >= 8
+    d = deep["fit"]
+    assert d["rms"] <= d["rms_given"]
+    assert [iv["value"] for iv in deep["best_constant_colour_interval"]] == pytest.approx(d["colour"], rel=1e-4)
+    assert all(0 <= iv["half_width"] < np.inf for iv in deep["best_constant_colour_interval"])
+    print(sky, f, fog["fit_density_interval"], d, deep["best_constant_colour_interval"])
+
+
+def test_reflection_rays_known_answers():
+    from ocean_ref.experiments.reflection import reflection_rays
+
+    eye = np.array([0.0, 2.0, 0.0])
+    P = np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 4.0]])
+    R, I = reflection_rays(P, np.array([[0.0, 1.0, 0.0]] * 2), eye)
+    np.testing.assert_allclose(R, I * [1.0, -1.0, 1.0], atol=1e-15)  # a flat mirror flips y only
+    n = np.array([[0.0, 0.6, -0.8]] * 2)
+    R, I = reflection_rays(P, n * 5.0, eye)  # normals need not be unit
+    np.testing.assert_allclose(np.linalg.norm(R, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(np.sum(R * n, 1), -np.sum(I * n, 1), atol=1e-15)  # equal angles
+    np.testing.assert_allclose(np.sum(np.cross(I, n) * R, 1), 0.0, atol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def low_calm_reflection():
+    """The issue's case: a low camera (1 m) over the Perlin waves of scenes/calm.toml, 64x36, 8 spp."""
+    from ocean_ref.experiments import EXPERIMENTS
+    from ocean_ref.experiments.base import Renders
+
+    sc = load_scene(ROOT / "scenes" / "calm.toml", ["camera.eye=[0.0, 1.0, 0.0]"])
+    r = Renders(sc, (64, 36), float(sc.time.t), 8, progress=False)
+    return EXPERIMENTS["reflection"].run(r)
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_reflection_isolates_the_inter_reflection_term(low_calm_reflection):
+    """Where every reflection of a pixel's footprint reaches the sky above the horizon the two sides are
+    the same estimator with the same pass seeds (d = 0 on all but a few pixels); where a reflection meets a
+    wave or the surface or points below the horizon, the single-bounce lookup's error is large, and
+    the real-time lookup is brighter than what the traced reflection sees."""
+    res = low_calm_reflection
+    n = res.numbers
+    head, shortcut, exact = res.comparisons
+    assert n["occluded_pixels"] > 0 and n["below_horizon_pixels"] > 0 and n["shortcut_pixels"] > 0
+    assert n["shortcut_pixels"] + int(exact.mask.sum()) == n["water_pixels"] == int(head.mask.sum())
+    d = np.abs(np.asarray(exact.test) - np.asarray(exact.reference))[exact.mask].max(-1)
+    # the same samples on both sides, but for the few pixels whose problem spots the footprint samples
+    # of the lookup missed (the classes come from those samples, the renders' own samples differ)
+    assert np.mean(d > 1e-6) < 0.05
+    err = np.abs(np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
+    assert err.mean() > 30 * d.mean() and err.mean() > 0.05
+    signed = (np.asarray(shortcut.test) - np.asarray(shortcut.reference))[shortcut.mask]
+    stderr = np.sqrt(np.sum(np.asarray(shortcut.variance)[shortcut.mask])) / signed.size
+    assert signed.mean() > 4.0 * stderr  # the sky lookup is brighter than the wave it stands for
+    assert n["mae_occluded_pixels"] > 0.05 and n["traced_max_depth"] == 8
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+@pytest.mark.parametrize("view", ["scene", "sun_mirror"])
+def test_reflection_on_a_flat_sea_is_free(view):
+    """A flat sea seen from above: no reflection is occluded, points into the surface or below the
+    horizon, so the shortcut costs nothing (both sides the same samples). ``sun_mirror`` looks at the
+    sun's mirror image: reflections that reach the separated sun's far sphere are sky, not an
+    occluder (counted as one, the lookup would add the sun a second time)."""
+    from ocean_ref.experiments import EXPERIMENTS
+    from ocean_ref.experiments.base import Renders
+
+    sets = ['waves.strategy="flat"']
+    if view == "sun_mirror":  # the eye 5 m up, the target where the sun's reflection meets the sea
+        s = np.array([-0.3726, 0.7473, 0.5503])  # scenes/calm.toml's sun.direction
+        s /= np.linalg.norm(s)
+        sets += ["camera.eye=[0.0, 5.0, 0.0]",
+                 f"camera.target=[{5.0 * s[0] / s[1]:.4f}, 0.0, {5.0 * s[2] / s[1]:.4f}]"]
+    sc = load_scene(ROOT / "scenes" / "calm.toml", sets)
+    r = Renders(sc, (64, 36), float(sc.time.t), 4, progress=False)
+    res = EXPERIMENTS["reflection"].run(r)
+    assert res.numbers["shortcut_pixels"] == 0 and res.numbers["water_pixels"] > 1000
+    h = res.headline
+    ref = np.asarray(h.reference)[h.mask]
+    if view == "sun_mirror":  # the sun's reflection is in the view, far above the sky's
+        assert ref.max() > 20.0 * np.median(ref)
+    assert np.abs(np.asarray(h.test) - np.asarray(h.reference))[h.mask].max() < 1e-5
+
+
+@pytest.mark.gl
+@pytest.mark.mitsuba
+def test_reflection_takes_part_in_convergence():
+    """The reflection headline is an rmse_unbiased interval from its paired passes (the test's passes
+    carry their own footprint samples), and more passes extend both sides: the first passes of the test,
+    footprint samples included, are the same at any pass count (what the convergence loop relies on)."""
+    from ocean_ref.experiments import EXPERIMENTS
+    from ocean_ref.experiments.base import Renders
+    from ocean_ref.experiments.measure import headline_error
+
+    sc = load_scene(ROOT / "scenes" / "calm.toml", ["camera.eye=[0.0, 1.0, 0.0]"])
+    r = Renders(sc, (48, 27), float(sc.time.t), 4, progress=False)
+    first = EXPERIMENTS["reflection"].run(r)
+    h = first.headline
+    assert h.passes is not None and h.passes.n == r.passes and h.passes.test is not None
+    e = headline_error(h)
+    assert e.method != "exact" and 0.0 < e.half_width < np.inf and e.value > 0.0
+    n = r.passes
+    r.passes = 2 * n
+    more = EXPERIMENTS["reflection"].run(r)
+    assert more.headline.passes.n == 2 * n
+    for a, b in zip(h.passes.test, more.headline.passes.test[:n], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert more.numbers["footprint_samples_per_pixel"] == 2 * first.numbers["footprint_samples_per_pixel"]

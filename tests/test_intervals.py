@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -86,3 +87,17 @@ def test_agreement_of_independent_intervals():
 def test_pass_groups_partition():
     gs = I.pass_groups(10, 4)
     assert [g.size for g in gs] == [3, 3, 2, 2] and np.array_equal(np.concatenate(gs), np.arange(10))
+
+
+def test_interval_record_round_trip_through_metrics_json():
+    """An interval read back from metrics.json (non-finite numbers written as strings) is the same
+    interval: the infinite half-width of a jackknife over 2 passes prints as unresolved, not a crash."""
+    from ocean_ref.experiments.write import clean
+
+    for iv in (I.Interval(0.044, math.inf, 2, "jackknife", spp=2), I.Interval(0.5, 0.01, 16, "m", spp=64),
+               I.Interval.exact(0.25)):
+        back = json.loads(json.dumps(clean(iv.to_dict())))  # as metrics.json is written
+        again = I.Interval.from_dict(back, spp=iv.spp)
+        assert again == iv and again.text() == iv.text()
+    assert "unresolved" in I.Interval.from_dict({"value": 0.044, "half_width": "inf", "n_passes": 2,
+                                                 "method": "j"}, spp=2).text()

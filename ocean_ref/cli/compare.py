@@ -32,7 +32,8 @@ Two modes, chosen by the first argument:
 
 * ocean-ref compare SCENE.toml [--spp N] [--target REL] [--budget SECONDS] [--size WxH] [--time T]
 [--experiments LIST] [--set k=v]: renders the scene with both renderers and runs the experiments
-(control, fresnel, deep, foam, fog, specular) into DIR (default reports/SCENE/). Every Monte Carlo
+(control, fresnel, deep, foam, fog, specular,
+reflection) into DIR (default reports/SCENE/). Every Monte Carlo
 number carries a 95 % interval from independent passes (value ± half-width; "unresolved" when the
 half-width exceeds 20 % of it, with the spp that would resolve it). Without --spp the compare converges
 by target: passes go to the path-traced experiment with the widest relative interval of its
@@ -56,7 +57,9 @@ to use another), then \[compare.SCENE.EXPERIMENT] overrides (scene mode; each mu
 --tolerance metric=value options. A bound metric = number passes when value <= bound, psnr when value >=
 bound; an interval metric = \[lo, hi] passes when lo <= value <= hi (the shipped scenes' prices are
 intervals: a price that moves out of its interval either way fails); a metric without a bound is
-reported, not judged.
+reported, not judged. A scene without \[compare.SCENE.*] sections in the file (your own scene) is
+judged by the control and by --tolerance only (a note says so): its prices are reported, not judged,
+unless --tolerances FILE bounds them.
 
 Exit codes: 0 every metric within tolerance; 1 some metric outside its tolerance; 2 usage error (bad
 option, unknown metric or experiment, malformed scene or tolerance file); 3 incompatible images (size or
@@ -142,7 +145,7 @@ def compare_cmd(
     time_: Annotated[float | None, typer.Option("--time", help="scene mode: simulation time (s), in "
                                                 f"{range_text('--time')}")] = None,
     experiments: Annotated[str | None, typer.Option(
-        "--experiments", help="scene mode: fresnel,deep,foam,fog,specular or all")] = None,
+        "--experiments", help="scene mode: fresnel,deep,foam,fog,specular,reflection or all")] = None,
     set_: Annotated[list[str] | None, typer.Option(
         "--set", help="scene mode: override, section.key=value (repeatable)")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress on stderr")] = False,

@@ -33,7 +33,7 @@ from ..report.folder import check_report_folder, write_report_folder
 from .base import Renders, Timings
 from .judge import judge
 from .measure import measure
-from .registry import parse_experiments
+from .registry import EXPERIMENTS, parse_experiments
 from .write import metrics_record, write_outputs
 
 _clock = time.perf_counter  # run_compare's ``time`` parameter shadows the module
@@ -92,8 +92,7 @@ class CompareResult:
 
         def cell(e, k):
             iv = e["intervals"].get(k)
-            return "-" if iv is None else Interval(iv["value"], iv["half_width"], iv["n_passes"],
-                                                   iv["method"], spp=e["spp"]).text(".3g")
+            return "-" if iv is None else Interval.from_dict(iv, spp=e["spp"]).text(".3g")
 
         cols = (("rmse_unbiased", "error (RMSE, noise-free)"), ("mae", "MAE (incl. noise)"),
                 ("ciede2000_mean", "CIEDE2000 (incl. noise)"), ("hdr_flip", "HDR-FLIP (incl. noise)"))
@@ -215,9 +214,11 @@ def run_compare(scene, out_dir=None, spp: int | None = None, size=None, time: fl
     measured = measure(renders, names, target=target, budget_s=budget_s, start=start)
     judgement = judge(measured.results, tol, scene_key, extra_tolerances)
     t0 = _clock()
+    # a user's own scene (no bounds of its own in the file): said on stderr and in the report
+    unjudged = [n for n in [tol.unjudged_note(scene_key)] if n and any(not EXPERIMENTS[e].gate for e in names)]
     metrics = metrics_record({"scene": scene_key, "size": wh, "spp": spp, "time": t,
                               "convergence": measured.convergence.to_dict(renders.pass_counts)}, sc,
-                             [*renders.frame.notes, *variant_notes, *skipped], measured, judgement)
+                             [*renders.frame.notes, *variant_notes, *skipped, *unjudged], measured, judgement)
     if skipped:
         metrics["no_water_in_view"] = True
     metrics["variant"] = variant  # its numbers differ from another variant's: recorded with them

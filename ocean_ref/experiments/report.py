@@ -39,7 +39,7 @@ def _iv(c: dict, k: str):
         return c["metrics"].get(k)
     from ..metrics.intervals import Interval
 
-    return Interval(iv["value"], iv["half_width"], iv["n_passes"], iv["method"], spp=c.get("spp")).text()
+    return Interval.from_dict(iv, spp=c.get("spp")).text()
 
 
 def build_report(metrics: dict, m: Measurement, j: Judgement) -> Report:

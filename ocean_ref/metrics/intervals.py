@@ -142,6 +142,13 @@ class Interval:
                 "relative": r if np.isfinite(r) else None, "resolved": self.resolved(rel),
                 "passes_to_resolve": self.passes_to_resolve(rel), "spp_to_resolve": self.spp_to_resolve(rel)}
 
+    @classmethod
+    def from_dict(cls, d: dict, spp: int | None = None) -> Interval:
+        """The interval of a :meth:`to_dict` record (as metrics.json holds it: a non-finite number is
+        written as a string, e.g. the "inf" half-width of a jackknife over 2 passes)."""
+        return cls(float(d["value"]), float(d["half_width"]), int(d["n_passes"]), d["method"],
+                   float(d.get("level", LEVEL)), spp)
+
     def sqrt(self) -> Interval:
         """The interval of sqrt(value), for a value >= 0 in expectation (e.g. an unbiased MSE -> RMSE).
 
