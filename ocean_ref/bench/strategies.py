@@ -12,7 +12,9 @@ grid, is timed in every round next to the strategies, and each row gives its rat
 on a busy or a different machine compare. The spectrum (default: 256² FFT, 3 cascades) is also
 given as a ratio to Gerstner (8 waves) in CPU and wall time, split into its FFT step and its
 sampling, and on a moving grid (new rest points every frame: the bilinear weights rebuilt; the
-static grid reuses them, as a camera at rest does); the height queries (:mod:`realtime.query`, 1e5
+static grid reuses them, as a camera at rest does). The spectrum's default path is the texture path
+(``waves.spectrum_path = "texture"``), whose CPU step is the FFT step and the atlas copy at any
+camera motion; the ``spectrum`` rows without that name time the mesh path. The height queries (:mod:`realtime.query`, 1e5
 random points within 200 m: the fast kernels on 1 thread (the default) and on 2, and the float64 reference
 ``exact=True``) as a ratio to one FFT step measured in the same rounds, in CPU time (the threads'
 time summed) and in wall time. Run with ``ocean-ref bench strategies`` (``--quick``:
@@ -174,7 +176,9 @@ def main(quick: bool = False) -> dict:
                   f"{r['cpu_ms']:8.3f}")
     for size in ("128x128", "256x256"):
         ge = results[size]["gerstner"]
-        for row in ("spectrum", "spectrum moving grid (weights rebuilt)"):
+        # the texture path (the default: GL samples the cascades) first, then the mesh path's rows
+        for row in ("spectrum texture path (fields + cascade maps)", "spectrum",
+                    "spectrum moving grid (weights rebuilt)"):
             sp = results[size][row]
             sp["x_gerstner_cpu"] = sp["cpu_ms"] / ge["cpu_ms"]
             sp["x_gerstner"] = sp["ms"] / ge["ms"]
