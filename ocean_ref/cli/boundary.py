@@ -164,8 +164,13 @@ def guarded(fn):
             print("ocean-ref: terminated (SIGTERM); temporary files removed", file=sys.stderr)
             raise typer.Exit(EXIT_SIGTERM) from None
         except KeyboardInterrupt:
-            print("ocean-ref: interrupted; temporary files removed", file=sys.stderr)
-            raise typer.Exit(EXIT_SIGINT) from None
+            # the code follows the first signal received: a library that re-raises a SIGTERM's
+            # Terminated as a plain KeyboardInterrupt (measured once under load: 130 for a SIGTERM)
+            # must not turn it into Ctrl-C
+            code = interrupted_exit_code() or EXIT_SIGINT
+            what = "terminated (SIGTERM)" if code == EXIT_SIGTERM else "interrupted"
+            print(f"ocean-ref: {what}; temporary files removed", file=sys.stderr)
+            raise typer.Exit(code) from None
         except (OceanError, OSError) as e:
             fail(e)
         except MemoryError:
