@@ -78,7 +78,11 @@ def measure_comparison(c: Comparison, distance, incidence, full: bool = True,
 
 
 def headline_error(c: Comparison) -> I.Interval:
-    """The headline error of a comparison: ``rmse_unbiased`` with its interval (exact without passes)."""
+    """The headline error of a comparison: ``rmse_unbiased`` with its interval (exact without passes);
+    the one :func:`measure_comparison` computed, where it did (a comparison is never re-measured with
+    other passes: more passes make new comparisons)."""
+    if "rmse_unbiased" in (c.intervals or {}):
+        return c.intervals["rmse_unbiased"]
     if c.passes is None:
         d = (np.asarray(c.test, np.float64) - np.asarray(c.reference, np.float64))[c.mask]
         return I.Interval.exact(float(np.sqrt(np.mean(d * d))) if d.size else 0.0)

@@ -167,15 +167,17 @@ def tiled_jackknife(map_fn, full: float, test_passes, test, ref_passes, counts, 
     else:
         t_fixed = _crop(np.asarray(test, np.float64), corners, pad)
     N = counts.sum()
-    S = []
-    for i, g in enumerate(gs):
-        Ng = N - counts[g].sum()
-        t = t_fixed if test_passes is None else (t_all - t_g[i]) / Ng
-        f = _unmosaic(np.asarray(map_fn(_mosaic(t), _mosaic((r_all - r_g[i]) / Ng)), np.float64),
-                      len(corners), TILE + 2 * pad)[:, pad:pad + TILE, pad:pad + TILE]
-        S.append(np.sum(np.where(sel, f, 0.0), axis=(1, 2)))
-    S = np.stack(S)  # (G, T) tile sums with each group left out
-    G = len(gs)
+    G, T = len(gs), len(corners)
+    Ng = [N - counts[g].sum() for g in gs]
+    tests = [t_fixed if test_passes is None else (t_all - t_g[i]) / Ng[i] for i in range(G)]
+    refs = [(r_all - r_g[i]) / Ng[i] for i in range(G)]
+    # every group's crops in one mosaic, so the map is one call (HDR-FLIP costs ~0.6 s a call on top
+    # of its per-pixel time: 8 calls on 48 tiles took twice one call on all of them); each crop keeps
+    # its own context of ``pad`` pixels, as within one group's mosaic
+    f = _unmosaic(np.asarray(map_fn(_mosaic(np.concatenate(tests)), _mosaic(np.concatenate(refs))),
+                             np.float64), G * T, TILE + 2 * pad)
+    f = f.reshape(G, T, TILE + 2 * pad, TILE + 2 * pad)[:, :, pad:pad + TILE, pad:pad + TILE]
+    S = np.sum(np.where(sel[None], f, 0.0), axis=(2, 3))  # (G, T) tile sums with each group left out
     var_tiles = (G - 1) / G * np.sum((S - S.mean(0)) ** 2, axis=0)
     var = float(np.sum(w * var_tiles)) / (M * M)
     if np.any(w != 1.0):
