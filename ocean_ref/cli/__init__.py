@@ -21,6 +21,8 @@ from .boundary import (  # noqa: F401 - the commands import these from here
     EXIT_INTERNAL,
     EXIT_OK,
     EXIT_RENDER,
+    EXIT_SIGINT,
+    EXIT_SIGTERM,
     EXIT_TOLERANCE,
     EXIT_USAGE,
     exit_code_for,
@@ -66,10 +68,13 @@ def main() -> None:
     install_signal_handlers()
     try:
         app()
+    except KeyboardInterrupt:  # an interrupt outside every boundary (click let it through)
+        raise SystemExit(interrupted_exit_code() or EXIT_SIGINT) from None
     except SystemExit as e:
         code = e.code
         # click reports usage errors with 2 already; keep it. An interrupt that click caught itself
-        # ("Aborted!", exit 1) before a command's boundary is still an interrupt: 130 / 143.
-        if code == 1 and interrupted_exit_code() is not None:
+        # before a command's boundary ("Aborted!": exit 1, or 130 since click 8.2 whatever the signal)
+        # is still the interrupt that came: 130 / 143 by the first signal received.
+        if code in (1, EXIT_SIGINT, EXIT_SIGTERM) and interrupted_exit_code() is not None:
             code = interrupted_exit_code()
         raise SystemExit(code) from None
