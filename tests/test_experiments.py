@@ -354,12 +354,10 @@ def test_specular_test_side_carries_no_mirrored_sun_samples():
     assert worst <= bound * 1.001, (worst, bound)  # a pass mean times its spp bounds every sample
     sun_L = float(np.max(sun_of(r.frame.environment).radiance))
     assert max(float(np.max(np.asarray(m, np.float64)[w])) for m in lit.pass_means) > 0.01 * sun_L / 16
-    h = res.headline.intervals.get("rmse_unbiased") if res.headline.intervals else None
-    if h is None:
-        from ocean_ref.metrics.passes import error_intervals
+    from ocean_ref.metrics.passes import error_intervals
 
-        p = res.headline.passes
-        h = error_intervals(p.test, res.headline.test, p.reference, p.counts, w)["rmse_unbiased"]
+    p = res.headline.passes
+    h = error_intervals(p.test, res.headline.test, p.reference, p.counts, w)["rmse_unbiased"]
     assert h.half_width < 0.2 * h.value, h  # resolved at 16 spp, 64x36
     assert len(res.comparisons) == 2 and "alone" in res.comparisons[1].label
 

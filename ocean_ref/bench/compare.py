@@ -140,7 +140,7 @@ def _before(r, name: str):
     w = water_mask(clear, fogged)
 
     def shortcut(L):
-        return np.where(w[..., None], c * (1.0 - f) + np.asarray(L, np.float64) * f, L)
+        return fog.realtime_fog(L, c, f, w)
 
     return Comparison("before", shortcut(clear.rgb), fogged.rgb, None, w,
                       passes=Passes(tuple(np.asarray(shortcut(m), np.float32) for m in clear.pass_means),

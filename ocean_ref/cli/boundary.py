@@ -160,10 +160,7 @@ def guarded(fn):
                 return fn(*a, **kw)
         except (typer.Exit, typer.Abort, SystemExit):
             raise
-        except Terminated:
-            print("ocean-ref: terminated (SIGTERM); temporary files removed", file=sys.stderr)
-            raise typer.Exit(EXIT_SIGTERM) from None
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM raised as Terminated
             # the code follows the first signal received: a library that re-raises a SIGTERM's
             # Terminated as a plain KeyboardInterrupt (measured once under load: 130 for a SIGTERM)
             # must not turn it into Ctrl-C

@@ -51,6 +51,12 @@ CLEAR_DENSITY = 1e-12
 SURFACE = {"shading__specular": "phong"}
 
 
+def realtime_fog(L, colour, f, water):
+    """The real-time fog ``mix(colour, L, f)`` (``f`` the shader's fogFactor, (H, W, 1)) applied to the
+    water pixels of an un-fogged image ``L``; the sky stays clear, as in the thesis."""
+    return np.where(water[..., None], colour * (1.0 - f) + np.asarray(L, np.float64) * f, L)
+
+
 def _fit_binned(L0, Lobs, d, water, given):
     """Fit on distance-binned means: the fog factor depends on d alone, so within a narrow bin
     mean(L_obs) = c (1 - f) + f mean(L_0), and averaging removes the path tracer's per-pixel noise
@@ -90,8 +96,8 @@ def run(r: Renders) -> ExperimentResult:
     f = np.asarray(g.layers["fog"], np.float64)[..., None]  # the shader's fogFactor per pixel
     d = np.asarray(clear.layers["distance"], np.float64)
 
-    def shortcut(L):  # the real-time fog applied to an un-fogged physical image (the sky stays clear)
-        return np.where(water[..., None], c * (1.0 - f) + np.asarray(L, np.float64) * f, L)
+    def shortcut(L):
+        return realtime_fog(L, c, f, water)
 
     L0 = np.asarray(clear.rgb, np.float64)
     fit = _fit_binned(L0, np.asarray(fogged.rgb, np.float64), d, water, (tuple(c), rho))
