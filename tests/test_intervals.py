@@ -101,3 +101,37 @@ def test_interval_record_round_trip_through_metrics_json():
         assert again == iv and again.text() == iv.text()
     assert "unresolved" in I.Interval.from_dict({"value": 0.044, "half_width": "inf", "n_passes": 2,
                                                  "method": "j"}, spp=2).text()
+
+
+def test_combine_of_a_stack_equals_combine_of_the_passes():
+    rng = np.random.default_rng(3)
+    means = [rng.random((12, 20, 3)).astype(np.float32) for _ in range(7)]
+    counts = [1, 2, 1, 3, 1, 1, 2]
+    mask = rng.random((12, 20)) < 0.6
+    for keep in (None, [0, 2, 3, 6]):
+        direct = I.combine(means, counts, keep)
+        np.testing.assert_allclose(I.combine(I.stack_passes(means), counts, keep), direct, rtol=1e-14)
+        np.testing.assert_allclose(I.combine(I.stack_passes(means, mask), counts, keep), direct[mask], rtol=1e-14)
+    idx = [0, 2, 3, 6]  # by hand: sum n_k x_k / sum n_k over the kept passes
+    n = np.array([counts[k] for k in idx], np.float64)
+    hand = sum(n_k * means[k].astype(np.float64) for n_k, k in zip(n, idx, strict=True)) / n.sum()
+    np.testing.assert_allclose(I.combine(means, counts, idx), hand, rtol=1e-14)
+
+
+def test_leave_one_out_unbiased_mse_equals_the_u_statistic_without_that_pass():
+    from ocean_ref.metrics.passes import _diffs, error_intervals, unbiased_mse
+    rng = np.random.default_rng(4)
+    K, shape = 9, (10, 14, 3)
+    counts = [1, 2, 1, 1, 3, 1, 2, 1, 1]
+    ref = [rng.normal(1.0, 0.3, shape).astype(np.float32) for _ in range(K)]
+    test = [(r + 0.05 + rng.normal(0.0, 0.1, shape)).astype(np.float32) for r in ref]
+    mask = rng.random(shape[:2]) < 0.7
+    d = _diffs(test, None, ref, mask)
+    loo = [unbiased_mse(np.delete(d, k, 0), [c for j, c in enumerate(counts) if j != k]) for k in range(K)]
+    direct = I.jackknife(unbiased_mse(d, counts), loo, K)
+    iv = error_intervals(test, None, ref, counts, mask)["mse_unbiased"]
+    assert iv.value == pytest.approx(direct.value, rel=1e-12)
+    assert iv.half_width == pytest.approx(direct.half_width, rel=1e-9)
+    # the selection by flat index equals the boolean one, in float64
+    np.testing.assert_array_equal(d, np.stack([t.astype(np.float64)[mask] for t in test])
+                                  - np.stack([r.astype(np.float64)[mask] for r in ref]))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
 import subprocess
@@ -167,6 +168,55 @@ def test_flip_fixed_exposure_passed_and_returned():
     assert M.hdr_flip(t2, r, flip_exposure=(-3.0, 1.0)) > float(m.mean())
     with pytest.raises(MetricError, match="start <= stop"):
         M.hdr_flip_map(t, r, exposure=(1.0, -1.0))
+
+
+def test_flip_support_radius_is_flips_own():
+    # FLIP's radii at its default 67 ppd: spatial ceil(3 sqrt(0.04 / (2 pi^2)) 67) = ceil(9.05) = 10,
+    # feature ceil(3 x 0.5 x 0.082 x 67) = ceil(8.24) = 9
+    from ocean_ref.metrics.flip import support_radius
+    assert support_radius(67.0) == 10
+    assert support_radius(30.0) == max(math.ceil(3 * math.sqrt(0.04 / (2 * math.pi ** 2)) * 30), math.ceil(3 * 0.5 * 0.082 * 30))
+
+
+def test_flip_on_a_region_equals_the_whole_image_there_and_needs_the_whole_support(monkeypatch):
+    import ocean_ref.metrics.flip as F
+    t, r = _pair((96, 160, 3), sigma=0.2, scale=4.0)
+    r[40, 70] = 300.0  # a glint: the tone mapping's range and the filters' context matter
+    ex = (-6.0, 2.0)
+    whole, params = M.hdr_flip_map(t, r, exposure=ex)
+    region = np.zeros((96, 160), bool)
+    region[30:70, 50:120] = True
+    region[35, 130] = True
+    part, params_part = M.hdr_flip_map(t, r, exposure=ex, region=region)
+    assert params_part == params
+    np.testing.assert_array_equal(part[region], whole[region])  # bit for bit
+    assert np.isnan(part).sum() > 0.5 * part.size  # FLIP ran on the window only
+    assert (part.shape, np.isfinite(part).sum()) == ((96, 160), (40 + 20) * (81 + 20))
+    # one pixel less of context changes the values at the region's edge: the radius is not too large
+    monkeypatch.setattr(F, "support_radius", lambda ppd=F.FLIP_PPD: 9)
+    short, _ = M.hdr_flip_map(t, r, exposure=ex, region=region)
+    assert np.abs(short[region] - whole[region]).max() > 1e-6
+    monkeypatch.undo()
+    # the pair: a reduction over the region is exact; one that selects outside it raises
+    p = M.PairErrors(t, r, flip_exposure=ex, flip_region=region)
+    assert p.metric("hdr_flip", region) == float(np.mean(whole[region]))
+    with pytest.raises(MetricError, match="outside the region"):
+        p.metric("hdr_flip")
+    with pytest.raises(MetricError, match="fixed exposure range"):
+        M.hdr_flip_map(t, r, region=region)
+
+
+@pytest.mark.parametrize("peak", [300.0, 1e12, 0.0])
+def test_flip_exposure_range_equals_the_full_calls(peak):
+    from ocean_ref.metrics.flip import exposure_range
+    t, r = _pair((48, 80, 3), sigma=0.1, scale=4.0)
+    if peak == 0.0:
+        r[:] = 0.0  # no luminance: the guarded range (automatic_exposure), with its note
+    else:
+        r[10, 10] = peak  # 1e12: a range wider than FLIP_MAX_STOPS, guarded too
+    _, full = M.hdr_flip_map(t, r)
+    assert exposure_range(r) == full
+    assert ("note" in full) == (peak != 300.0)
 
 
 def test_flip_stack_uses_one_exposure_range():

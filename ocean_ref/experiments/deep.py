@@ -20,7 +20,7 @@ import numpy as np
 
 from ..analysis.deep import fit_constant_colour, variance_weights
 from ..analysis.optimum import refit_intervals
-from ..metrics.intervals import combine
+from ..metrics.intervals import combine, stack_passes
 from .base import BASE, Comparison, ExperimentResult, Renders, against, paired, water_mask, with_base
 from .registry import Experiment, register
 
@@ -42,8 +42,10 @@ def run(r: Renders) -> ExperimentResult:
     T = 1.0 - np.asarray(matched.layers["fresnel"], np.float64)[water]  # transmitted fraction 1 - F
     w = variance_weights(np.asarray(comps[0].variance, np.float64)[water])
 
+    stacks = [(stack_passes(x.pass_means, water), x.pass_counts) for x in (emit, med)]  # water pixels only
+
     def fit(keep):  # the fit from the paired passes ``keep`` of both renders (weights held fixed)
-        e, m = (combine(x.pass_means, x.pass_counts, keep)[water] for x in (emit, med))
+        e, m = (combine(S, n, keep) for S, n in stacks)
         return fit_constant_colour(C, T, e, m, w)
 
     best = fit(None)

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..analysis.fog import apply_exp2_fog, fit_exp2_fog
 from ..analysis.optimum import refit_intervals
-from ..metrics.intervals import combine
+from ..metrics.intervals import combine, stack_passes
 from . import plots
 from .base import Comparison, ExperimentResult, Figure, Passes, Renders, water_mask, with_base
 from .registry import Experiment, register
@@ -130,9 +130,13 @@ def run(r: Renders) -> ExperimentResult:
         figures = []
     spp = int(sum(fogged.pass_counts))
 
+    # the fit reads the water pixels only: the passes stacked there once, the refits recombine them
+    S0, S1, everywhere = (stack_passes(clear.pass_means, water), stack_passes(fogged.pass_means, water),
+                          np.ones(int(water.sum()), bool))
+
     def refit(keep):  # colour and density from the paired passes ``keep`` of both renders
-        f_ = _fit_binned(combine(clear.pass_means, clear.pass_counts, keep),
-                         combine(fogged.pass_means, fogged.pass_counts, keep), d, water, (tuple(c), rho))
+        f_ = _fit_binned(combine(S0, clear.pass_counts, keep), combine(S1, fogged.pass_counts, keep),
+                         d[water], everywhere, (tuple(c), rho))
         return (*f_.colour, f_.density)
 
     iv = refit_intervals(refit, len(clear.pass_counts), spp=spp)

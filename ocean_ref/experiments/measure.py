@@ -28,6 +28,7 @@ import numpy as np
 from .. import metrics as M
 from ..metrics import intervals as I
 from ..metrics.bands import DISTANCE_EDGES_M, INCIDENCE_EDGES_DEG
+from ..metrics.flip import exposure_range
 from ..metrics.noise import RESOLVED_K, noise_summary, pooled_variance
 from ..metrics.passes import FLIP_PAD, error_intervals, tiled_jackknife
 from .base import BASE, Comparison, ExperimentResult, Renders, against
@@ -52,7 +53,7 @@ def measure_comparison(c: Comparison, distance, incidence, full: bool = True,
     """
     var = None if c.variance is None else pooled_variance(c.variance, c.mask)
     pair = M.PairErrors(np.asarray(c.test, np.float64), np.asarray(c.reference, np.float64), var,
-                        nan_policy="raise", flip_exposure=flip_exposure)
+                        nan_policy="raise", flip_exposure=flip_exposure, flip_region=c.mask)
     names = [n for n in HEADLINE_METRICS if full or n != "hdr_flip"]
     names += ["outside_noise_fraction"] if var is not None else []
     c.metrics = {n: pair.metric(n, c.mask, empty="none") for n in names}
@@ -166,7 +167,7 @@ def measure(renders: Renders, names: list[str], target: float | None = None,
     if sc.reference.mode != "matched":
         # FLIP's automatic range from the *matched* reference of the scene as configured: from the
         # path-traced one it would move with the seed, and with it every FLIP value, exact ones too
-        _, fp = M.hdr_flip_map(g.rgb, renders.reference("matched").rgb)
+        fp = exposure_range(renders.reference("matched").rgb)
         flip_exposure = (fp["start_exposure"], fp["stop_exposure"])
     overall_pair = measure_comparison(overall, base_ref.layers["distance"], base_inc, flip_exposure=flip_exposure)
     fp = overall_pair.flip_parameters or {}

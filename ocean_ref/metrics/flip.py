@@ -32,6 +32,13 @@ FLIP_LUMINANCE_FLOOR = 2.0 ** -20  # 8x FLIP's own floor: the guard acts before 
 FLIP_MAX_STOPS = 32.0
 FLIP_EXPOSURE_LIMIT = 128.0  # |start|, |stop| of a range given by hand (stops)
 REC709_Y = (0.2126, 0.7152, 0.0722)
+# FLIP's filters [1]_ (flip-evaluator's FLIP.h): the spatial (CSF) filter's radius is ceil(3 sqrt(b_max /
+# (2 pi^2)) ppd) pixels with b_max the largest scale parameter of its Gaussians (0.04 deg^2), the
+# feature (edge, point) filter's ceil(3 sigma), sigma = 0.5 g_w ppd, g_w = 0.082 deg; both clamp to the
+# edge. A pixel's HDR-FLIP therefore depends on the pixels within the larger radius (10 at 67 ppd), and
+# a crop that holds them gives the same value (tests/test_metrics.py checks it bit for bit).
+FLIP_CSF_B_MAX = 0.04
+FLIP_FEATURE_GW = 0.082
 
 
 def automatic_exposure(ref: np.ndarray) -> tuple[tuple[float, float] | None, str | None]:
@@ -57,6 +64,52 @@ def automatic_exposure(ref: np.ndarray) -> tuple[tuple[float, float] | None, str
                                          f"ocean-ref: {why}")
 
 
+def support_radius(ppd: float = FLIP_PPD) -> int:
+    """Pixels around a pixel that its HDR-FLIP value depends on (the larger of FLIP's two filter radii,
+    computed as FLIP computes them, in float32)."""
+    f = np.float32
+    spatial = int(np.ceil(f(3.0) * np.sqrt(f(FLIP_CSF_B_MAX) / (f(2.0) * f(np.pi) ** 2)) * f(ppd)))
+    feature = int(np.ceil(f(3.0) * (f(0.5) * f(FLIP_FEATURE_GW) * f(ppd))))
+    return max(spatial, feature)
+
+
+def region_window(region: np.ndarray, ppd: float = FLIP_PPD) -> tuple[slice, slice] | None:
+    """The rows and columns of the bounding box of ``region`` (H, W bool) grown by
+    :func:`support_radius` (clipped to the image): where FLIP must run for the values at ``region``
+    to be those of the whole image. None for an empty region."""
+    rows, cols = np.flatnonzero(region.any(axis=1)), np.flatnonzero(region.any(axis=0))
+    if rows.size == 0:
+        return None
+    r = support_radius(ppd)
+    H, W = region.shape
+    return (slice(max(rows[0] - r, 0), min(rows[-1] + r + 1, H)),
+            slice(max(cols[0] - r, 0), min(cols[-1] + r + 1, W)))
+
+
+def exposure_range(ref: np.ndarray, ppd: float = FLIP_PPD) -> dict:
+    """FLIP's automatic exposure range of ``ref`` without its full cost: the parameters FLIP returns
+    (``start_exposure``, ``stop_exposure``, ``num_exposures``, ... as :func:`hdr_flip_map` does) for
+    the range it derives from the reference, which do not depend on the test image or on the number
+    of exposures evaluated, so one exposure step is run (about 1/9 of a call at 9 exposures). Guarded
+    like :func:`hdr_flip_map` (``note`` where :func:`automatic_exposure` chose the range)."""
+    r = _prepare(ref)
+    if r.ndim != 3:
+        raise MetricError(f"HDR-FLIP's exposure range needs one image (H, W, 3), got shape {r.shape}")
+    guarded, note = automatic_exposure(r)
+    if guarded is not None:
+        _, params = hdr_flip_map(r[:1, :1], r[:1, :1], guarded, ppd)  # FLIP's step count for that range
+        params["note"] = note
+        return params
+    import flip_evaluator
+
+    _, _, used = flip_evaluator.evaluate(r, r, "HDR", applyMagma=False,
+                                         parameters={"ppd": float(ppd), "tonemapper": FLIP_TONEMAPPER,
+                                                     "numExposures": 1})
+    start, stop = float(used["startExposure"]), float(used["stopExposure"])
+    _, params = hdr_flip_map(r[:1, :1], r[:1, :1], (start, stop), ppd)  # FLIP's own step count for it
+    return params
+
+
 def check_exposure_range(exposure, what: str = "HDR-FLIP exposure range") -> None:
     """A hand-given range: finite, start <= stop, within +-FLIP_EXPOSURE_LIMIT and FLIP_MAX_STOPS wide."""
     if exposure is None:
@@ -79,7 +132,8 @@ def _prepare(a: np.ndarray) -> np.ndarray:
 
 
 def hdr_flip_map(test: np.ndarray, ref: np.ndarray, exposure: tuple[float, float] | None = None,
-                 ppd: float = FLIP_PPD, num_exposures: int | None = None) -> tuple[np.ndarray, dict]:
+                 ppd: float = FLIP_PPD, num_exposures: int | None = None,
+                 region: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
     """Per-pixel HDR-FLIP of ``test`` against ``ref`` and the parameters FLIP used.
 
     Parameters
@@ -93,6 +147,10 @@ def hdr_flip_map(test: np.ndarray, ref: np.ndarray, exposure: tuple[float, float
         Pixels per degree of visual angle.
     num_exposures : int, optional
         Exposure steps; None lets FLIP choose from the range.
+    region : array_like of bool, shape (H, W), optional
+        The pixels whose values are needed (one image, with ``exposure`` given): FLIP runs on the
+        :func:`region_window` around them only, which gives their values exactly (FLIP's cost is
+        proportional to the pixels); the map is NaN outside the window.
 
     Returns
     -------
@@ -108,6 +166,17 @@ def hdr_flip_map(test: np.ndarray, ref: np.ndarray, exposure: tuple[float, float
         raise MetricError(f"HDR-FLIP needs two images (H, W, 3) or stacks (N, H, W, 3) of one shape, "
                           f"got {t.shape} and {r.shape}")
     check_exposure_range(exposure)
+    if region is not None:
+        region = np.asarray(region, bool)
+        if t.ndim != 3 or region.shape != t.shape[:2] or exposure is None:
+            raise MetricError(f"HDR-FLIP on a region needs one image, a mask of its shape {t.shape[:2]} "
+                              f"and a fixed exposure range (got mask {region.shape}, exposure {exposure})")
+        win = region_window(region, ppd)
+        if win is not None and (win[0].stop - win[0].start) * (win[1].stop - win[1].start) < region.size:
+            m, params = hdr_flip_map(t[win], r[win], exposure, ppd, num_exposures)
+            flip = np.full(region.shape, np.nan)
+            flip[win] = m
+            return flip, params
     stack_t, stack_r = (t[None], r[None]) if t.ndim == 3 else (t, r)
     note = None
     if exposure is None:  # FLIP's own range where it is safe (bit-identical), else the guarded one

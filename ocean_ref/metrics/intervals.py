@@ -221,8 +221,21 @@ def jackknife_passes(stat: Callable[[np.ndarray], float], n_passes: int, groups:
                      method=method or f"jackknife over {len(gs)} groups of {n_passes} passes")
 
 
-def combine(means: Sequence[np.ndarray], counts: Sequence[float], keep=None) -> np.ndarray:
-    """Sample-weighted mean of the pass means ``keep`` (default all), float64."""
-    idx = range(len(means)) if keep is None else keep
-    n = np.asarray([counts[k] for k in idx], np.float64)
+def combine(means: Sequence[np.ndarray] | np.ndarray, counts: Sequence[float], keep=None) -> np.ndarray:
+    """Sample-weighted mean of the pass means ``keep`` (default all), float64.
+
+    ``means``: the passes (a sequence of arrays), or a float64 stack (K, ...) of them made once by
+    :func:`stack_passes`, which a jackknife recombining the same passes many times should pass."""
+    idx = np.arange(len(means)) if keep is None else np.asarray(keep)
+    n = np.asarray(counts, np.float64)[idx]
+    if isinstance(means, np.ndarray):
+        return np.tensordot(n, means[idx], axes=1) / n.sum()
     return np.tensordot(n, np.stack([np.asarray(means[k], np.float64) for k in idx]), axes=1) / n.sum()
+
+
+def stack_passes(means: Sequence[np.ndarray], mask=None) -> np.ndarray:
+    """(K, ...) float64 stack of the pass means (at the pixels ``mask`` only, when given: what the
+    statistic reads), for repeated :func:`combine` calls."""
+    if mask is None:
+        return np.stack([np.asarray(m) for m in means]).astype(np.float64)
+    return np.stack([np.asarray(m)[mask] for m in means]).astype(np.float64)

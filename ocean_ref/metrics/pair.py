@@ -58,14 +58,20 @@ class PairErrors:
     flip_exposure : (float, float), optional
         Fixed HDR-FLIP exposure range; the range used is in :attr:`flip_parameters` afterwards.
     flip_ppd : float
+    flip_region : array_like of bool, optional
+        The pixels the ``hdr_flip`` reductions will select (with a fixed ``flip_exposure``): FLIP runs
+        on the window around them only (:func:`~.flip.region_window`), which gives their values
+        exactly; the ``flip`` map is NaN outside it, and a reduction that selects such a pixel raises.
     """
 
     def __init__(self, test, ref, variance=None, *, nan_policy: str = "raise",
-                 flip_exposure: tuple[float, float] | None = None, flip_ppd: float = FLIP_PPD):
+                 flip_exposure: tuple[float, float] | None = None, flip_ppd: float = FLIP_PPD,
+                 flip_region=None):
         self.test, self.ref = inputs.check_pair(test, ref)
         self.variance = inputs.check_variance(variance, self.test.shape)
         self.valid = inputs.valid_pixels(self.test, self.ref, self.variance, nan_policy)
         self.flip_exposure, self.flip_ppd = flip_exposure, flip_ppd
+        self.flip_region = None if flip_region is None else inputs.check_mask(flip_region, self.pixel_shape)
         self.flip_parameters: dict | None = None
         self._cache: dict[str, np.ndarray] = {}
 
@@ -118,7 +124,9 @@ class PairErrors:
             if len(self.pixel_shape) not in (2, 3):
                 raise MetricError(f"HDR-FLIP needs images (H, W, 3) or stacks (N, H, W, 3), "
                                   f"got shape {self.test.shape}")
-            m, self.flip_parameters = hdr_flip_map(self.test, self.ref, self.flip_exposure, self.flip_ppd)
+            region = self.flip_region if self.flip_exposure is not None else None
+            m, self.flip_parameters = hdr_flip_map(self.test, self.ref, self.flip_exposure, self.flip_ppd,
+                                                   region=region)
             return m
 
         return self._get("flip", fn)
@@ -184,6 +192,14 @@ def _mean_channels(a: np.ndarray, sel: np.ndarray) -> float:
     return float(np.mean(a[sel]))
 
 
+def _flip_mean(p: PairErrors, sel) -> float:
+    v = p.flip[sel]
+    if np.isnan(v).any():  # the map was computed around ``flip_region`` only
+        raise MetricError("hdr_flip: the mask selects pixels outside the region HDR-FLIP was computed for "
+                          "(flip_region)")
+    return float(np.mean(v))
+
+
 def _psnr(p: PairErrors, sel, peak) -> float:
     mse = _mean_channels(p.diff**2, sel)
     pk = PSNR_PEAK if peak is None else float(peak)
@@ -201,7 +217,7 @@ REDUCTIONS = {
     "ciede2000_mean": lambda p, sel, _: float(np.mean(p.ciede2000[sel])),
     "ciede2000_p95": lambda p, sel, _: float(np.percentile(p.ciede2000[sel], CIEDE2000_PERCENTILE)),
     "ciede2000_max": lambda p, sel, _: float(np.max(p.ciede2000[sel])),
-    "hdr_flip": lambda p, sel, _: float(np.mean(p.flip[sel])),
+    "hdr_flip": lambda p, sel, _: _flip_mean(p, sel),
     "outside_noise_fraction": lambda p, sel, _: float(np.mean(p.outside_noise[sel])),
 }
 METRIC_NAMES = (*REDUCTIONS, "nonfinite_pixels")

@@ -44,16 +44,29 @@ from . import intervals as I
 TILE = 16  # pixels per side of a tile of the tiled jackknife
 TOP_TILES = 16  # the noisiest tiles, always evaluated
 DRAWN_TILES = 32  # tiles drawn at random from the rest (weights n_rest / DRAWN_TILES)
-FLIP_PAD = 8  # context pixels around a tile for HDR-FLIP's filters
+# context pixels around a tile for HDR-FLIP's filters, which reach 10 (flip.support_radius): on the
+# default scene (320x180, 16 spp) the half-widths with 8 equal those with 10 within 0.1 % for deep, fog,
+# specular and reflection at 0.69x the FLIP time; 4 moved reflection's by 10 %
+FLIP_PAD = 8
 TILE_SEED = 20240611  # seed of the tile draw (a fixed one: the same inputs give the same interval)
 
 
 def _diffs(test_passes, test, ref_passes, mask) -> np.ndarray:
     """(K, M, C) per-pass differences over the selected pixels."""
-    r = np.stack([np.asarray(x, np.float64)[mask] for x in ref_passes])
+    # select (by flat index: the mask's nonzeros found once), then widen (float32 -> float64 is exact):
+    # converting whole images first took 4x the time
+    idx = np.flatnonzero(mask)
+
+    def pick(x):
+        x = np.asarray(x)
+        return np.take(x.reshape(-1, *x.shape[mask.ndim:]), idx, axis=0)
+
+    r = np.stack([pick(x) for x in ref_passes]).astype(np.float64)
     if test_passes is None:
-        return np.asarray(test, np.float64)[mask][None] - r
-    return np.stack([np.asarray(x, np.float64)[mask] for x in test_passes]) - r
+        return pick(test).astype(np.float64)[None] - r
+    t = np.stack([pick(x) for x in test_passes]).astype(np.float64)
+    t -= r
+    return t
 
 
 def unbiased_mse(d: np.ndarray, counts) -> float:
@@ -85,7 +98,10 @@ def error_intervals(test_passes, test, ref_passes, counts, mask) -> dict[str, I.
     if K >= 3:
         n1 = n.ravel()
         den = (N - n1) ** 2 - (Q - n1 ** 2)
-        loo_mse = [float(np.mean((S1 - nd[k]) ** 2 - (S2 - nd[k] ** 2)) / den[k]) for k in range(K)]
+        # (S1 - a)^2 - (S2 - a^2) = (S1^2 - S2) - 2 S1 a + 2 a^2 with a = n_k d_k: one product per pass
+        a = nd.reshape(K, -1)
+        num = float(np.mean(S1 ** 2 - S2)) - 2.0 * (a @ S1.ravel()) / S1.size + 2.0 * np.einsum("ij,ij->i", a, a) / S1.size
+        loo_mse = [float(num[k] / den[k]) for k in range(K)]
         loo_mae = [float(np.mean(np.abs((S1 - nd[k]) / (N - n1[k])))) for k in range(K)]
     else:
         loo_mse = loo_mae = []
