@@ -63,8 +63,25 @@ def scene_files() -> list[Path]:
     return sorted((ROOT / "scenes").glob("*.toml"))
 
 
+def cpu_fingerprint() -> str:
+    """The CPU's vendor and widest vector extension (what LLVM's host target, and with it Dr.Jit's
+    compiled code, follows): the same variant renders differently on an AVX-512 and an AVX2 machine
+    (fused multiply-adds and vector widths change the last bits, and a path that parts on them)."""
+    try:
+        info = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        import platform
+
+        return platform.machine() or "unknown"
+    vendor = next((ln.split(":", 1)[1].strip() for ln in info.splitlines() if ln.startswith("vendor_id")), "")
+    flags = set(next((ln.split(":", 1)[1].split() for ln in info.splitlines() if ln.startswith(("flags", "Features"))), []))
+    isa = next((f for f in ("avx512f", "avx2", "avx", "sse4_2", "asimd") if f in flags), "baseline")
+    return " ".join(x for x in (vendor, isa, "fma" if "fma" in flags else "") if x)
+
+
 def environment() -> dict:
-    """What makes a run reproducible: the Mitsuba variant and the GL renderer string."""
+    """What makes a run reproducible: the Mitsuba variant, the GL renderer string and the CPU
+    (:func:`cpu_fingerprint`)."""
     from ocean_ref.variant import choose_variant
 
     variant, _ = choose_variant("auto")
@@ -75,7 +92,7 @@ def environment() -> dict:
         gl = renderer_string(shared_renderer().ctx)
     except Exception:  # noqa: BLE001 - informational only
         gl = "unknown"
-    return {"variant": variant, "gl_renderer": gl}
+    return {"variant": variant, "gl_renderer": gl, "cpu": cpu_fingerprint()}
 
 
 def run_small(path: Path, out_dir: Path, seed: int | None = None, experiments="all"):

@@ -6,7 +6,7 @@ A small compare (160x90, 8 spp, every experiment; see :mod:`tests.regen_compare`
    (``[compare.default]`` for the control, ``[compare.<scene>.<experiment>]`` two-sided intervals
    with reasons for the priced shortcuts: a price that halves fails as one that doubles does);
 2. the control is below its ``mae`` bound (1e-3) on every scene (the two renderers are aligned);
-3. where the run is reproducible (same Mitsuba variant and GL renderer as the stored baseline), the
+3. where the run is reproducible (same Mitsuba variant, GL renderer and CPU kind as the stored baseline), the
    metrics equal the baseline ``tests/references/compare/<scene>.json`` to ``BASELINE_RTOL``.
 
 Baselines change only through ``python -m tests.regen_compare``.
@@ -65,9 +65,10 @@ def test_compare_within_tolerance_and_baseline(path, tmp_path, env):
     base = json.loads(base_file.read_text())
     meta = base["metadata"]
     assert meta["size"] == list(rc.SIZE) and meta["spp"] == rc.SPP
-    if (meta["variant"], meta["gl_renderer"]) != (env["variant"], env["gl_renderer"]):
-        pytest.skip(f"baseline made with {meta['variant']} / {meta['gl_renderer']}, this run uses "
-                    f"{env['variant']} / {env['gl_renderer']}: only the tolerance bounds apply")
+    made, here = ((m.get("variant"), m.get("gl_renderer"), m.get("cpu")) for m in (meta, env))
+    if made != here:
+        pytest.skip(f"baseline made with {' / '.join(map(str, made))}, this run uses "
+                    f"{' / '.join(map(str, here))}: only the tolerance bounds apply")
     changed = meta["scene_digest"] != res.metrics["scene_digest"]
     hint = (f" (and {path.name} or the scene schema changed since the baseline: digest "
             f"{meta['scene_digest']} -> {res.metrics['scene_digest']})" if changed else "")

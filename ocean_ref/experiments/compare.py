@@ -38,9 +38,12 @@ from .write import metrics_record, write_outputs
 
 _clock = time.perf_counter  # run_compare's ``time`` parameter shadows the module
 # Samples per pixel of the physical reference's first 16 passes when --spp is not given; the
-# convergence loop adds passes of the same size where an experiment needs them (measured with
+# convergence loop adds passes of the same size where an experiment needs them. 16 (passes of 1 spp):
+# at 640x360 on the default scene fog, specular and reflection resolve to 5 % there (2.4, 0.13 and
+# 0.32 %) and deep goes on to ~26-32 passes; first passes of 32 spp rendered fog, specular and
+# reflection at twice the samples they needed (time to a resolved verdict 137 -> 121 s under load,
 # `ocean-ref bench compare`).
-COMPARE_DEFAULT_SPP = 32
+COMPARE_DEFAULT_SPP = 16
 # The default convergence (declared with the intervals): target and budget
 DEFAULT_TARGET, DEFAULT_BUDGET_S = CONVERGE_REL, CONVERGE_BUDGET_S
 
