@@ -66,7 +66,8 @@ ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
 STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
-WORKERS = 1  # threads over the blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
+BACKENDS = ("auto", "drjit", "numpy")  # query(backend=...): backend_of()
+WORKERS = 1  # threads over the numpy kernels' blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
 # time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
 
@@ -248,8 +249,27 @@ def fast_tol(kern, xz, tol=None) -> np.ndarray:
     return np.full(len(xz), max(floor, ULPS32 * eps32 * kern.offset))
 
 
+def backend_of(backend: str = "auto") -> str:
+    """The kernel backend a query uses: ``"drjit"`` (:mod:`realtime.query_jit`, the default where
+    Dr.Jit's LLVM backend is usable: :func:`realtime.query_jit.available`) or ``"numpy"``
+    (:mod:`realtime.query_kernels`). ``"drjit"`` where it is not usable raises :class:`QueryError`."""
+    if backend not in BACKENDS:
+        raise QueryError(f"unknown query backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if backend == "numpy":
+        return "numpy"
+    from .query_jit import available
+
+    if available():
+        return "drjit"
+    if backend == "drjit":
+        raise QueryError("query backend 'drjit' is not usable here (Dr.Jit's LLVM backend needs "
+                         "libLLVM >= 16); use backend='numpy' or 'auto'")
+    return "numpy"
+
+
 def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity: bool = True,
-          strict: bool = True, exact: bool = False, workers: int = WORKERS) -> QueryResult:
+          strict: bool = True, exact: bool = False, workers: int | None = None,
+          backend: str = "auto") -> QueryResult:
     """Height, normal and velocity of ``strategy``'s surface above the points ``xz`` (N, 2) at ``t``.
 
     Parameters
@@ -266,25 +286,41 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         float64 phases, the spectrum's own FFT grids); True: the float64 reference path (the
         float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Strategies
         without a kernel (flat, Perlin) always take the exact path.
-    workers : threads for the kernel's blocks of :data:`CHUNK` points.
+    workers : threads: numpy, over the blocks of :data:`CHUNK` points (default :data:`WORKERS`);
+        drjit, the size of Dr.Jit's thread pool for this call (default: the pool as it is, one
+        thread per core unless set otherwise; the pool is global, so it is set and restored).
+    backend : ``"auto"`` (default: ``"drjit"`` where usable, else ``"numpy"``, :func:`backend_of`),
+        ``"drjit"`` (one fused compiled kernel per call, :mod:`realtime.query_jit`) or ``"numpy"``
+        (:mod:`realtime.query_kernels`); both run the same inversion to the same tolerances. The
+        exact path does not depend on it.
 
     Raises
     ------
     QueryError
-        Bad points (shape, NaN), or non-convergence with ``strict``.
+        Bad points (shape, NaN), an unknown or unusable ``backend``, or non-convergence with
+        ``strict``.
     """
     xz = _as_points(xz)
     t = float(t)
+    use = backend_of(backend)
+    if workers is not None and not int(workers) >= 1:
+        raise QueryError(f"workers must be >= 1; got {workers}")
     kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
     if kern is None:
         strategy = precise(strategy)
         x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
         v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
     else:
         tol_pts = fast_tol(kern, xz, tol)
         x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
-        u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter, workers)
-        x0 = xz + u.T.astype(np.float64)
+        if use == "drjit" and len(xz):
+            x0, pos, n, v, res, it = solve_jit(kern, strategy, t, x, z, tol_pts, max_iter, workers)
+        else:
+            u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter,
+                                                 WORKERS if workers is None else workers)
+            x0 = xz + u.T.astype(np.float64)
+            n = n / np.linalg.norm(n, axis=1, keepdims=True)
         ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
@@ -296,7 +332,6 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
                          f"{within} (largest residual {res[bad].max():.3g} m at "
                          f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
                          f"t = {t:g} s)")
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
     v = np.zeros((len(xz), 3)) if v is None else v
     return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,
                        residual=res, converged=ok, iterations=it, tol=tol_pts)
@@ -384,6 +419,35 @@ def solve(kern, x, z, tol, max_iter: int, u0=None):
     return u, rows, res, it
 
 
+def solve_jit(kern, strategy, t: float, x, z, tol, max_iter: int, workers: int | None = None):
+    """The inversion and the answer as one compiled kernel (:mod:`realtime.query_jit`), the points
+    it leaves open (folds) then solved by the numpy path with its restarts (:func:`solve_blocks`).
+
+    Returns (rest points (N, 2), positions (N, 3), unit normals (N, 3), velocity (N, 3) or None,
+    residual (N,), iterations (the most any point used))."""
+    from .query_jit import compiled, thread_pool
+
+    cap = min(max_iter, STALL_ITER)
+    with thread_pool(workers):
+        x0, pos, nrm, vel, res, steps = compiled(kern, strategy, t).run(x, z, tol, cap, DAMPING_HALVINGS)
+    it = int(steps.max()) if steps.size else 0
+    bad = np.flatnonzero(res > tol)
+    if bad.size:  # where Newton from u = 0 stalled: the numpy path from u = 0, then its restarts
+        x0, pos, nrm, res = (np.array(a) for a in (x0, pos, nrm, res))  # writable copies
+        vel = None if vel is None else np.array(vel)
+        ub, pb, nb, vb, rb, itb = solve_blocks(kern, x[bad], z[bad], tol[bad], max_iter, 1)
+        won = rb < res[bad]
+        w = bad[won]
+        x0[w] = np.stack([x[w], z[w]], -1) + ub[:, won].T.astype(np.float64)
+        pos[w] = pb[won]
+        nrm[w] = nb[won] / np.linalg.norm(nb[won], axis=1, keepdims=True)
+        res[w] = rb[won]
+        if vel is not None:
+            vel[w] = vb[won]
+        it = max(it, itb)
+    return x0, pos, nrm, vel, res, it
+
+
 _POOLS: dict = {}
 
 
@@ -439,5 +503,5 @@ def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
             None if vel[0] is None else np.concatenate(vel), np.concatenate(res), max(it))
 
 
-__all__ = ["QueryError", "QueryResult", "query", "kernel", "invert", "solve", "solve_blocks", "velocity",
-           "VELOCITY_STEP"]
+__all__ = ["QueryError", "QueryResult", "query", "backend_of", "kernel", "invert", "solve", "solve_blocks",
+           "solve_jit", "velocity", "BACKENDS", "VELOCITY_STEP"]

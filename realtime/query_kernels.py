@@ -33,6 +33,7 @@ derivative fields, like the mesh's.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -167,34 +168,48 @@ class SpectrumKernel:
 
     def __init__(self, strategy, t: float, *, with_velocity: bool):
         f = strategy.fields(t)  # (C, 8, N, N): eta, dx, dz, eta_x, eta_z, dx_x, dz_z, dx_z (cached)
+        self._f, self._strategy, self._t = f, strategy, float(t)
         self.dtype = f.dtype
         self.cdtype = np.dtype(np.complex64 if self.dtype == np.float32 else np.complex128)
         C, n = f.shape[0], f.shape[2]
         self.n, self.C, self.row = n, C, n + 1
         self.scale = np.array([n / c.tile for c in strategy.cascades])[:, None]  # cells per metre
         self.base = (np.arange(C) * (n + 1) ** 2)[:, None]
-
-        def pair(a, b):
-            """Fields a, b (C, N, N) as one complex table of the C grids, each padded periodically to
-            (N + 1)^2 so that the corners (i + 1, j + 1) of a cell need no wrap-around."""
-            g = np.empty((C, n + 1, n + 1), self.cdtype)
-            g.real[:, :n, :n] = a
-            g.imag[:, :n, :n] = b
-            g[:, n, :n] = g[:, 0, :n]
-            g[:, :, n] = g[:, :, 0]
-            return g.reshape(-1)
-
-        # (dx, dz) for the iterations; (eta, eta_x), (eta_z, dx_x), (dz_z, dx_z) for the answer
-        self.disp = pair(f[:, 1], f[:, 2])
-        self.rest = [pair(f[:, 0], f[:, 3]), pair(f[:, 4], f[:, 5]), pair(f[:, 6], f[:, 7])]
-        self.vel = None
-        if with_velocity:  # (vy, vx), (vz, 0)
-            v = strategy.velocity_fields(t)
-            self.vel = [pair(v[..., 0], v[..., 1]), pair(v[..., 2], v[..., 3])]
+        self.with_velocity = bool(with_velocity)
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
-        d = self.disp.reshape(C, -1)  # the strategy's horizontal_offset, on the grids of time t
-        self.offset = float(np.sum(np.maximum(np.abs(d.real).max(axis=1), np.abs(d.imag).max(axis=1))))
+        # the strategy's horizontal_offset, on the grids of time t: sum over cascades of max |D|
+        self.offset = float(np.sum(np.maximum(np.abs(f[:, 1]).max(axis=(1, 2)), np.abs(f[:, 2]).max(axis=(1, 2)))))
+
+    def _pair(self, a, b):
+        """Fields a, b (C, N, N) as one complex table of the C grids, each padded periodically to
+        (N + 1)^2 so that the corners (i + 1, j + 1) of a cell need no wrap-around."""
+        C, n = self.C, self.n
+        g = np.empty((C, n + 1, n + 1), self.cdtype)
+        g.real[:, :n, :n] = a
+        g.imag[:, :n, :n] = b
+        g[:, n, :n] = g[:, 0, :n]
+        g[:, :, n] = g[:, :, 0]
+        return g.reshape(-1)
+
+    # the tables are made on first use (the compiled backend, realtime/query_jit.py, reads the
+    # strategy's own grids instead): (dx, dz) for the iterations; (eta, eta_x), (eta_z, dx_x),
+    # (dz_z, dx_z) for the answer; the velocities (vy, vx), (vz, 0)
+    @functools.cached_property
+    def disp(self):
+        return self._pair(self._f[:, 1], self._f[:, 2])
+
+    @functools.cached_property
+    def rest(self):
+        f = self._f
+        return [self._pair(f[:, 0], f[:, 3]), self._pair(f[:, 4], f[:, 5]), self._pair(f[:, 6], f[:, 7])]
+
+    @functools.cached_property
+    def vel(self):
+        if not self.with_velocity:
+            return None
+        v = self._strategy.velocity_fields(self._t)
+        return [self._pair(v[..., 0], v[..., 1]), self._pair(v[..., 2], v[..., 3])]
 
     def prepare(self, x, z):
         return np.stack([x, z])

@@ -9,11 +9,15 @@ import pytest
 
 from realtime.ocean import Ocean
 from realtime.query import QueryError, query
+from realtime.query_jit import available
 from realtime.scene import STRATEGIES, scene_from_dict
 from realtime.waves import make_strategy
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 CHOPPY = {"fft_size": 64, "choppiness": 1.0, "wind_speed": 14.0, "tile_sizes": [300.0, 48.0, 8.0]}
+# the kernel backends (realtime/query.py backend_of): the compiled one where Dr.Jit's LLVM backend works
+NO_JIT = pytest.mark.skipif(not available(), reason="Dr.Jit's LLVM backend (libLLVM >= 16) is not usable here")
+BACKENDS = [pytest.param("drjit", marks=NO_JIT), "numpy"]
 
 
 def scene(name: str, **waves):
@@ -22,15 +26,16 @@ def scene(name: str, **waves):
                             "mesh": {"resolution": 64}, "projector": {"far": 100.0}}, base_dir=SCENES)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name", STRATEGIES)
-def test_query_equals_the_mesh_at_its_vertices(name):
+def test_query_equals_the_mesh_at_its_vertices(name, backend):
     """The Frame holds float32 geometry, so the query runs on the Ocean's own (float32) strategy."""
     sc = scene(name)
     oc = Ocean(sc, size=(96, 54))
     t = 3.25
     fr = oc.step(t)
     xz = np.asarray(fr.positions, np.float64)[:, [0, 2]]
-    q = query(oc.strategy, xz, t)
+    q = query(oc.strategy, xz, t, backend=backend)
     assert q.converged.all()
     err = np.abs(q.height - fr.positions[:, 1])
     assert err.max() <= 1e-5, (name, err.max())
@@ -60,13 +65,14 @@ def test_velocity_is_the_time_derivative_at_the_rest_point(name):
         assert np.abs(q.velocity).max() > 0.01
 
 
-def test_non_convergence_is_reported_never_silent():
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_non_convergence_is_reported_never_silent(backend):
     sc = scene("spectrum")
     s = make_strategy("spectrum", sc.waves, dtype=np.float64)
     xz = np.random.default_rng(0).uniform(-100, 100, (500, 2))
     with pytest.raises(QueryError, match=r"did not converge at \d+ of 500 points within 1 iterations"):
-        query(s, xz, 1.0, max_iter=1)
-    q = query(s, xz, 1.0, max_iter=1, strict=False)
+        query(s, xz, 1.0, max_iter=1, backend=backend)
+    q = query(s, xz, 1.0, max_iter=1, strict=False, backend=backend)
     assert not q.converged.all() and (q.residual[~q.converged] > q.tol[~q.converged]).all()
 
 
@@ -78,6 +84,11 @@ def test_bad_points_are_refused():
         query(s, [[0.0, np.nan]], 0.0)
     q = query(s, [1.0, 2.0], 0.0)
     assert q.height.shape == (1,) and q.height[0] == 0.0 and q.normal[0, 1] == 1.0
+    g = make_strategy("gerstner", scene("gerstner").waves)
+    with pytest.raises(QueryError, match="unknown query backend 'cuda'; allowed: auto, drjit, numpy"):
+        query(g, [1.0, 2.0], 0.0, backend="cuda")
+    with pytest.raises(QueryError, match="workers must be >= 1; got 0"):
+        query(g, [1.0, 2.0], 0.0, workers=0)
 
 
 def test_ocean_query_uses_the_ocean_strategy():
@@ -127,8 +138,9 @@ def _points(n, seed=7):
     return xz
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name", ["sines", "gerstner", "gerstner_perlin", "spectrum"])
-def test_fast_kernels_equal_the_float64_reference(name):
+def test_fast_kernels_equal_the_float64_reference(name, backend):
     """Heights within the float32 error budget of the kernels, the same rest points (the same root of
     x0 + D(x0) = x), normals and velocities alike; and the fast path really is another computation."""
     from realtime.query import kernel
@@ -138,7 +150,7 @@ def test_fast_kernels_equal_the_float64_reference(name):
     s.advance(0.0, 0.0)
     s.advance(4.0, 4.0)
     xz = _points(3000)
-    q = query(s, xz, 4.0)
+    q = query(s, xz, 4.0, backend=backend)
     r = query(s, xz, 4.0, exact=True)
     assert q.converged.all() and r.converged.all()
     k = kernel(s, 4.0)
@@ -178,7 +190,8 @@ def _folding(name, sets):
     ("spectrum", {"spectrum": "jonswap", "wind_speed": 20.0, "fetch": 50.0, "choppiness": 2.0,
                   "fft_size": 64, "tile_sizes": [20.0, 4.0, 1.0]}),
 ])
-def test_inversion_converges_on_steep_seas_and_at_folds(name, sets):
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_inversion_converges_on_steep_seas_and_at_folds(name, sets, backend):
     """Points above folds (J < 0: several rest points land on x) and around them: damped Newton
     finds a rest point whose float64 image is x to the tolerance (checked independently on the
     float64 twin) and the surface there is the query's answer."""
@@ -188,7 +201,7 @@ def test_inversion_converges_on_steep_seas_and_at_folds(name, sets):
     fold = J < 0
     assert fold.sum() >= 2, "the scene must fold somewhere"
     xz = np.concatenate([P[fold], P[J < 0.2][:3000], P[:2000]])  # at, near and away from folds
-    q = query(s, xz, 5.0)
+    q = query(s, xz, 5.0, backend=backend)
     assert q.converged.all() and q.iterations <= STALL_ITER  # from u = 0 or from a restart
     img = np.asarray(twin.surface(q.rest[:, 0], q.rest[:, 1], 5.0).positions)
     # float32 grids / waves against the float64 twin (the budgets of test_fast_kernels_...)
@@ -204,9 +217,140 @@ def test_query_points_in_blocks_and_threads_agree():
     s = make_strategy("gerstner", scene("gerstner").waves)
     s.advance(0.0, 0.0)
     xz = _points(Q.CHUNK + 1234)
-    a = query(s, xz, 1.5, workers=2)
-    b = query(s, xz, 1.5, workers=1)
+    a = query(s, xz, 1.5, workers=2, backend="numpy")
+    b = query(s, xz, 1.5, workers=1, backend="numpy")
     np.testing.assert_array_equal(a.height, b.height)
     np.testing.assert_array_equal(a.rest, b.rest)
     e = query(s, np.zeros((0, 2)), 1.5)
     assert e.height.shape == (0,) and e.converged.all()
+
+
+# ---------------------------------------------------------------------------------------------------
+# The compiled backend (realtime/query_jit.py) against the numpy kernels
+
+
+def _sea(name, t=4.0, **waves):
+    s = make_strategy(name, scene(name, **waves).waves)
+    s.advance(0.0, 0.0)
+    s.advance(t, t)
+    return s
+
+
+@NO_JIT
+@pytest.mark.parametrize("name", ["sines", "gerstner", "gerstner_perlin", "spectrum"])
+def test_compiled_kernels_equal_the_numpy_kernels(name):
+    """Point for point: the same rest points (the same root, within the tolerance each stopped at),
+    heights within the float32 budget (both evaluate the same float32 waves or grids, with other sin,
+    cos and fma roundings), the same normals and velocities; the same Newton step counts."""
+    from realtime.query import kernel
+
+    s = _sea(name)
+    xz = _points(4000, seed=11)
+    a = query(s, xz, 4.0, backend="drjit")
+    b = query(s, xz, 4.0, backend="numpy")
+    assert a.converged.all() and b.converged.all()
+    assert a.iterations == b.iterations
+    slope = float(np.max(np.hypot(b.normal[:, 0], b.normal[:, 2]) / b.normal[:, 1]))
+    k = kernel(s, 4.0)
+    # wave sums: twice the (4 + n) eps32 sum a bound (each backend's own error); the spectrum: the
+    # bilinear sums of <= 8 float32 terms per cascade, 4 eps32 (max|eta| + offset) for the two
+    budget = 2 * k.accuracy if name != "spectrum" else 4 * np.finfo(np.float32).eps * (s.max_amp + k.offset)
+    budget += slope * (a.tol.max() + b.tol.max())
+    dh = np.abs(a.height - b.height)
+    assert dh.max() <= budget, (dh.max(), budget)
+    assert np.abs(a.rest - b.rest).max() <= a.tol.max() + b.tol.max() + 1e-6
+    np.testing.assert_allclose(a.position[:, [0, 2]], xz, atol=float(a.tol.max()))
+    assert np.einsum("ij,ij->i", a.normal, b.normal).min() > 1 - 1e-9
+    np.testing.assert_allclose(np.linalg.norm(a.normal, axis=1), 1.0, atol=1e-12)
+    assert np.abs(a.velocity - b.velocity).max() <= 1e-5 * np.abs(b.velocity).max()
+
+
+@NO_JIT
+@pytest.mark.parametrize("name", ["gerstner", "spectrum"])
+def test_compiled_query_is_one_kernel_compiled_once(name):
+    """One fused kernel launch per query, and a query at another time (other phases, other grids,
+    another tolerance) replays the compiled kernel: the time and the wave parameters are inputs."""
+    import drjit as dr
+
+    s = _sea(name, t=2.0)
+    xz = _points(2000)
+
+    def launches(t):
+        s.advance(t, 0.5)
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory):
+            q = query(s, xz, t, backend="drjit")
+            h = [e for e in dr.kernel_history() if e["type"] == dr.KernelType.JIT]
+        assert q.converged.all()
+        return q, h
+
+    launches(2.0)  # compiles (or loads from Dr.Jit's disk cache)
+    q1, h1 = launches(2.5)
+    q2, h2 = launches(3.0)
+    # the whole Newton and the answer in one kernel; the others copy its vector outputs into (3, N)
+    # blocks for numpy (a handful of IR operations each)
+    big1, big2 = ([e for e in h if e["operation_count"] > 100] for h in (h1, h2))
+    assert len(big1) == len(big2) == 1
+    assert all(e["operation_count"] <= 20 for e in h1 + h2 if e not in big1 + big2)
+    assert len(h1) <= 5  # positions, normals, velocities, rest points
+    assert all(e["cache_hit"] for e in h1 + h2)  # nothing compiled at the new times
+    assert [e["hash"] for e in h1] == [e["hash"] for e in h2]
+    assert np.abs(q1.height - q2.height).max() > 1e-3  # really another time
+
+
+@NO_JIT
+def test_compiled_path_hands_stalled_points_to_the_numpy_restarts():
+    """On a breaking Gerstner sea the compiled Newton from u = 0 stalls at some points above loops;
+    those go to the numpy path with its restarts (realtime.query.solve_jit), whose answers they get."""
+    from realtime.query import DAMPING_HALVINGS, STALL_ITER, fast_tol, kernel
+    from realtime.query_jit import compiled
+
+    s, twin, P, J = _folding("gerstner", {"steepness_mode": "break", "amplitude": 1.5})
+    xz = np.concatenate([P[J < 0], P[:1000]])
+    k = kernel(s, 5.0)
+    tol = fast_tol(k, xz)
+    x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
+    rest, pos, nrm, vel, res, steps = compiled(k, s, 5.0).run(x, z, tol, STALL_ITER, DAMPING_HALVINGS)
+    stalled = res > tol
+    assert 0 < stalled.sum() < 0.2 * len(xz), stalled.sum()  # a few, not none (else nothing is tested)
+    assert (steps[stalled] == STALL_ITER).all()
+    a = query(s, xz, 5.0, backend="drjit")
+    b = query(s, xz, 5.0, backend="numpy")
+    assert a.converged.all()
+    # the stalled points: the numpy path's answers, the others the kernel's own
+    np.testing.assert_allclose(a.height[stalled], b.height[stalled], rtol=0, atol=k.accuracy)
+    np.testing.assert_allclose(a.rest[stalled], b.rest[stalled], rtol=0, atol=float(tol.max()) * 4)
+    np.testing.assert_array_equal(a.height[~stalled], pos[~stalled, 1])
+    img = np.asarray(twin.surface(a.rest[:, 0], a.rest[:, 1], 5.0).positions)
+    slack = 16 * np.finfo(np.float32).eps * (s.max_amp + s.horizontal_offset) + k.accuracy
+    assert np.abs(img[:, [0, 2]] - xz).max() <= a.tol.max() + slack
+
+
+@NO_JIT
+def test_compiled_threads_agree_and_backend_choice():
+    """Dr.Jit's pool at 1 and 2 threads gives the same answers, point for point, and is restored;
+    'auto' takes the compiled backend where it is usable, 'drjit' is refused where it is not."""
+    import drjit as dr
+
+    import realtime.query_jit as QJ
+    from realtime.query import backend_of
+
+    s = _sea("spectrum", t=1.5)
+    xz = _points(5000)
+    before = dr.thread_count()
+    a = query(s, xz, 1.5, workers=1)
+    assert dr.thread_count() == before
+    b = query(s, xz, 1.5, workers=2)
+    np.testing.assert_array_equal(a.height, b.height)
+    np.testing.assert_array_equal(a.rest, b.rest)
+    assert backend_of("auto") == "drjit" and backend_of("numpy") == "numpy"
+    saved = dict(QJ._STATE)
+    try:
+        QJ._STATE["ok"] = False  # as where libLLVM < 16 is all there is
+        assert backend_of("auto") == "numpy"
+        with pytest.raises(QueryError, match="backend 'drjit' is not usable here"):
+            query(s, xz[:3], 1.5, backend="drjit")
+        c = query(s, xz, 1.5)  # auto: the numpy kernels
+        np.testing.assert_allclose(c.height, a.height, atol=1e-5)
+    finally:
+        QJ._STATE.clear()
+        QJ._STATE.update(saved)
