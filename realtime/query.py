@@ -313,10 +313,10 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         n = n / np.linalg.norm(n, axis=1, keepdims=True)
     else:
         tol_pts = fast_tol(kern, xz, tol)
-        x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
         if use == "drjit" and len(xz):
-            x0, pos, n, v, res, it = solve_jit(kern, strategy, t, x, z, tol_pts, max_iter, workers)
+            x0, pos, n, v, res, it = solve_jit(kern, strategy, t, xz, tol_pts, max_iter, workers)
         else:
+            x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
             u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter,
                                                  WORKERS if workers is None else workers)
             x0 = xz + u.T.astype(np.float64)
@@ -419,7 +419,7 @@ def solve(kern, x, z, tol, max_iter: int, u0=None):
     return u, rows, res, it
 
 
-def solve_jit(kern, strategy, t: float, x, z, tol, max_iter: int, workers: int | None = None):
+def solve_jit(kern, strategy, t: float, xz, tol, max_iter: int, workers: int | None = None):
     """The inversion and the answer as one compiled kernel (:mod:`realtime.query_jit`), the points
     it leaves open (folds) then solved by the numpy path with its restarts (:func:`solve_blocks`).
 
@@ -429,16 +429,17 @@ def solve_jit(kern, strategy, t: float, x, z, tol, max_iter: int, workers: int |
 
     cap = min(max_iter, STALL_ITER)
     with thread_pool(workers):
-        x0, pos, nrm, vel, res, steps = compiled(kern, strategy, t).run(x, z, tol, cap, DAMPING_HALVINGS)
+        x0, pos, nrm, vel, res, steps = compiled(kern, strategy, t).run(xz, tol, cap, DAMPING_HALVINGS)
     it = int(steps.max()) if steps.size else 0
     bad = np.flatnonzero(res > tol)
     if bad.size:  # where Newton from u = 0 stalled: the numpy path from u = 0, then its restarts
         x0, pos, nrm, res = (np.array(a) for a in (x0, pos, nrm, res))  # writable copies
         vel = None if vel is None else np.array(vel)
-        ub, pb, nb, vb, rb, itb = solve_blocks(kern, x[bad], z[bad], tol[bad], max_iter, 1)
+        ub, pb, nb, vb, rb, itb = solve_blocks(kern, xz[bad, 0].copy(), xz[bad, 1].copy(), tol[bad],
+                                               max_iter, 1)
         won = rb < res[bad]
         w = bad[won]
-        x0[w] = np.stack([x[w], z[w]], -1) + ub[:, won].T.astype(np.float64)
+        x0[w] = xz[w] + ub[:, won].T.astype(np.float64)
         pos[w] = pb[won]
         nrm[w] = nb[won] / np.linalg.norm(nb[won], axis=1, keepdims=True)
         res[w] = rb[won]

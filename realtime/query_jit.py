@@ -53,7 +53,7 @@ import numpy as np
 MIN_LLVM_MAJOR = 16  # libLLVM 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8)
 DET_MIN = 1e-6  # |det M| at or below which the Newton step is r itself (realtime/query.py _newton_step)
 TWO_PI = 2.0 * math.pi
-INPUT_ALIGN = 64  # bytes: one alignment for every input array, so one IR (one cache entry) per structure
+INPUT_ALIGN = 16  # bytes: the alignment of every input array (numpy's own), so one IR per structure
 
 _STATE: dict = {}
 
@@ -109,11 +109,15 @@ class _Types:
         self.AX = llvm.ArrayXf if f32 else llvm.ArrayXf64
 
 
-def _inputs(T, x, z):
-    """The query points as Dr.Jit float64 arrays viewing :data:`INPUT_ALIGN`-aligned memory (copied
-    where they are not: the kernel's IR, hence its cache entry, depends on its inputs' alignment)."""
-    return tuple(T.F64(a if a.flags.c_contiguous and a.ctypes.data % INPUT_ALIGN == 0 else
-                       _aligned(np.asarray(a, np.float64), INPUT_ALIGN)) for a in (x, z))
+def _inputs(T, xz):
+    """The query points (N, 2) as two Dr.Jit float64 arrays, gathered in the kernel from a view of
+    the numpy memory (no copy unless it is not C-contiguous or not 16-byte aligned: the kernel's IR,
+    hence its cache entry, depends on whether the packet load of a point's (x, z) is possible)."""
+    xz = np.asarray(xz, np.float64)
+    if not xz.flags.c_contiguous or xz.ctypes.data % INPUT_ALIGN:
+        xz = _aligned(xz, INPUT_ALIGN).reshape(xz.shape)
+    p = T.dr.gather(T.dr.llvm.Array2f64, T.F64(xz.reshape(-1)), T.dr.arange(T.U, len(xz)))
+    return p.x, p.y
 
 
 def _tol(T, F, tol):
@@ -170,12 +174,12 @@ class JitWaveSum:
         self.k = kern
         self.T = _Types(np.float32)
 
-    def run(self, x, z, tol, cap: int, halvings: int):
-        """Newton and the answer at the points x, z (float64 numpy), tolerance ``tol`` (N,) (m), at
-        most ``cap`` Newton steps of at most ``halvings`` halvings each; returns :func:`_finish`'s."""
+    def run(self, xz, tol, cap: int, halvings: int):
+        """Newton and the answer at the points xz (N, 2) (float64 numpy), tolerance ``tol`` (N,) (m),
+        at most ``cap`` Newton steps of at most ``halvings`` halvings each; returns :func:`_finish`'s."""
         T, k = self.T, self.k
         dr = T.dr
-        X, Z = _inputs(T, x, z)
+        X, Z = _inputs(T, xz)
         n = k.n
         op64 = lambda v: dr.opaque(T.F64, float(v))  # noqa: E731
         op32 = lambda v: dr.opaque(T.F32, float(v))  # noqa: E731
@@ -205,7 +209,7 @@ class JitWaveSum:
                     out[name] = w * v if name not in out else dr.fma(w, v, out[name])
             return out
 
-        N = len(x)
+        N = len(xz)
         tolv = _tol(T, T.F32, tol)
         if k.horizontal:
             def evaluate(v0, v1):
@@ -227,11 +231,11 @@ class JitWaveSum:
             pos = (X, T.F64(r["y"]), Z)
             nrm = (-r["hx"], zero + 1.0, -r["hz"])
             vel = (zero, r["vy"], zero) if k.with_velocity else None
-            return _finish(dr, T, X, Z, None, None, pos, nrm, vel, None, None)
-        return _finish(dr, T, X, Z, u0, u1, pos, nrm, vel, rmax, steps)
+            return _finish(dr, T, xz, X, Z, None, None, pos, nrm, vel, None, None)
+        return _finish(dr, T, xz, X, Z, u0, u1, pos, nrm, vel, rmax, steps)
 
 
-def _finish(dr, T, X, Z, u0, u1, pos, nrm, vel, rmax, steps):
+def _finish(dr, T, xz, X, Z, u0, u1, pos, nrm, vel, rmax, steps):
     """Evaluate every output in one kernel launch; return numpy views of Dr.Jit's float64 outputs
     (no copy): rest points (N, 2), positions (N, 3), unit normals (N, 3), velocity (N, 3) or None,
     residual (N,), steps (N,) (u, rmax, steps None for a height field: the rest point is x, zeros)."""
@@ -249,7 +253,7 @@ def _finish(dr, T, X, Z, u0, u1, pos, nrm, vel, rmax, steps):
     pos, nrm, vel = (None if o is None else o.numpy().T for o in outs[:3])
     N = dr.width(X)
     if not inverted:
-        return np.stack([X.numpy(), Z.numpy()], -1), pos, nrm, vel, np.zeros(N), np.zeros(N, np.uint32)
+        return np.asarray(xz, np.float64), pos, nrm, vel, np.zeros(N), np.zeros(N, np.uint32)
     return outs[3].numpy().T, pos, nrm, vel, outs[4].numpy(), outs[5].numpy()
 
 
@@ -263,13 +267,13 @@ class JitSpectrum:
         self.C, self.n = kern.C, kern.n
         self.grid, self.vel = _spectrum_tables(self.T, strategy, float(t), kern.with_velocity)
 
-    def run(self, x, z, tol, cap: int, halvings: int):
+    def run(self, xz, tol, cap: int, halvings: int):
         """As :meth:`JitWaveSum.run`."""
         T, k = self.T, self.k
         dr, F, U = T.dr, T.F, T.U
         A4 = T.A4
-        X, Z = _inputs(T, x, z)
-        N, n, C = len(x), self.n, self.C
+        X, Z = _inputs(T, xz)
+        N, n, C = len(xz), self.n, self.C
         scale = [dr.opaque(T.F64, s) for s in self.scale]
         scaleF = [dr.opaque(F, s) for s in self.scale]
         mask = dr.opaque(T.I, n - 1)
@@ -352,7 +356,7 @@ class JitSpectrum:
         if self.vel is not None:
             vy, vx, vz = sample(vels, cs, False)[0]
             vel = (vx, vy, vz)
-        return _finish(dr, T, X, Z, u0, u1, pos, nrm, vel, rmax, steps)
+        return _finish(dr, T, xz, X, Z, u0, u1, pos, nrm, vel, rmax, steps)
 
 
 ALIGN = 32  # bytes (float32; 64 for float64): Dr.Jit reads a point's 4 or 8 values with one packet load

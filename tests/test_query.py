@@ -308,8 +308,7 @@ def test_compiled_path_hands_stalled_points_to_the_numpy_restarts():
     xz = np.concatenate([P[J < 0], P[:1000]])
     k = kernel(s, 5.0)
     tol = fast_tol(k, xz)
-    x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
-    rest, pos, nrm, vel, res, steps = compiled(k, s, 5.0).run(x, z, tol, STALL_ITER, DAMPING_HALVINGS)
+    rest, pos, nrm, vel, res, steps = compiled(k, s, 5.0).run(xz, tol, STALL_ITER, DAMPING_HALVINGS)
     stalled = res > tol
     assert 0 < stalled.sum() < 0.2 * len(xz), stalled.sum()  # a few, not none (else nothing is tested)
     assert (steps[stalled] == STALL_ITER).all()

@@ -15,9 +15,11 @@ sampling, and on a moving grid (new rest points every frame: the bilinear weight
 static grid reuses them, as a camera at rest does). The spectrum's default path is the texture path
 (``waves.spectrum_path = "texture"``), whose CPU step is the FFT step and the atlas copy at any
 camera motion; the ``spectrum`` rows without that name time the mesh path. The height queries (:mod:`realtime.query`, 1e5
-random points within 200 m: the fast kernels on 1 thread (the default) and on 2, and the float64 reference
+random points within 200 m: each kernel backend, the compiled Dr.Jit one (:mod:`realtime.query_jit`,
+the default where usable) and the numpy kernels, on 1 and on 2 threads, and the float64 reference
 ``exact=True``) as a ratio to one FFT step measured in the same rounds, in CPU time (the threads'
-time summed) and in wall time. Run with ``ocean-ref bench strategies`` (``--quick``:
+time summed) and in wall time; and the compiled backend's first call per strategy (its kernel
+compiled, or loaded from Dr.Jit's disk cache), measured once. Run with ``ocean-ref bench strategies`` (``--quick``:
 fewer rounds and frames).
 """
 
@@ -98,34 +100,71 @@ QUERY_POINTS = 100_000
 
 def _query_jobs():
     """(row name, callable(i)): height queries at QUERY_POINTS random points within 200 m, next to
-    one FFT step of the spectrum (the query's reference cost). The fast kernels on the default 1
-    thread and on 2, and the float64 reference path (``exact=True``); the spectrum's queries at the
-    time of its last FFT step (the frame's grids, as a game asks during a frame) and at a new time
-    (which costs that FFT step first)."""
+    one FFT step of the spectrum (the query's reference cost). Each kernel backend
+    (:func:`realtime.query.backend_of`: the compiled ``drjit`` one where usable, and ``numpy``) on 1
+    and on 2 threads (drjit: its pool's size; numpy: threads over the blocks), and the float64
+    reference path (``exact=True``); the spectrum's queries at the time of its last FFT step (the
+    frame's grids, as a game asks during a frame) and at a new time (which costs that FFT step first)."""
     from realtime.query import query
+    from realtime.query_jit import available
 
     xz = np.random.default_rng(0).uniform(-200.0, 200.0, (QUERY_POINTS, 2))
     w = Waves()
+    backends = (("drjit",) if available() else ()) + ("numpy",)
     jobs = []
     for name in ("sines", "gerstner", "spectrum"):
         s = make_strategy(name, w)
         s.advance(10.0, DT)
         query(s, xz[:10], 10.0, exact=True)  # builds the float64 twin once
         t_of = (lambda i: 10.0) if name == "spectrum" else (lambda i: 10.0 + i * DT)
-        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (height + normal)",
-                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False)))
-        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (2 threads)",
-                     lambda i, s=s, t_of=t_of: query(s, xz, t_of(i), with_velocity=False, workers=2)))
-        if name == "spectrum":
-            jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (+ velocity)",
-                         lambda i, s=s: query(s, xz, 10.0)))
-            jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (new time: + FFT step)",
-                         lambda i, s=s: query(s, xz, 20.0 + i * DT, with_velocity=False)))
+        for be in backends:
+            for threads in (1, 2):
+                jobs.append((f"query {QUERY_POINTS:.0e} points: {name} {be} {threads} thread"
+                             + ("s" if threads > 1 else ""),
+                             lambda i, s=s, t_of=t_of, be=be, th=threads: query(
+                                 s, xz, t_of(i), with_velocity=False, workers=th, backend=be)))
+            if name == "spectrum":
+                jobs.append((f"query {QUERY_POINTS:.0e} points: {name} {be} (+ velocity)",
+                             lambda i, s=s, be=be: query(s, xz, 10.0, backend=be)))
+                jobs.append((f"query {QUERY_POINTS:.0e} points: {name} {be} (new time: + FFT step)",
+                             lambda i, s=s, be=be: query(s, xz, 20.0 + i * DT, with_velocity=False,
+                                                         backend=be)))
         jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (exact=True, float64)",
                      lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False, exact=True)))
         if name == "spectrum":
             jobs.append(("spectrum FFT step (fields at t)", lambda i, s=s: s.fields(30.0 + i * DT)))
     return jobs
+
+
+def _query_first_calls() -> dict:
+    """The compiled backend's first call per strategy in this process (Dr.Jit's in-memory kernel
+    cache flushed first): wall ms, and whether its kernel was compiled (LLVM backend ms) or loaded
+    from Dr.Jit's disk cache (~/.drjit); {} where the backend is not usable."""
+    from realtime.query import query
+    from realtime.query_jit import available
+
+    if not available():
+        return {}
+    import drjit as dr
+
+    xz = np.random.default_rng(1).uniform(-200.0, 200.0, (QUERY_POINTS, 2))
+    out = {}
+    for name in ("sines", "gerstner", "spectrum"):
+        s = make_strategy(name, Waves())
+        s.advance(10.0, DT)
+        s.fields(10.0) if name == "spectrum" else None  # the FFT step is not the query's first call
+        dr.flush_kernel_cache()
+        t0 = time.perf_counter()
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory):
+            query(s, xz, 10.0, with_velocity=False, backend="drjit")
+            h = [e for e in dr.kernel_history() if e["type"] == dr.KernelType.JIT]
+        ms = (time.perf_counter() - t0) * 1e3
+        t1 = time.perf_counter()
+        query(s, xz, 10.0, with_velocity=False, backend="drjit")
+        main = max(h, key=lambda e: e["operation_count"])  # the Newton kernel (the others copy outputs)
+        out[name] = {"first_ms": ms, "second_ms": (time.perf_counter() - t1) * 1e3,
+                     "compile_ms": float(main["backend_time"]), "from_disk_cache": bool(main["cache_disk"])}
+    return out
 
 
 def main(quick: bool = False) -> dict:
@@ -161,6 +200,7 @@ def main(quick: bool = False) -> dict:
                                "x_fft_step": float(np.median([c for _, c in v])) / fft,
                                "x_fft_step_wall": float(np.median([w for w, _ in v])) / fft_wall}
                         for name, v in per.items()}
+    results["query_first_call"] = _query_first_calls()
     load = (load_before, os.getloadavg()[0])
     results["loadavg_1min"] = {"before": load[0], "after": load[1], "cpus": os.cpu_count()}
     print(f"strategies: per-frame update, median of {rounds} rounds x {frames} frames "
@@ -169,7 +209,7 @@ def main(quick: bool = False) -> dict:
     print(f"{'grid':>8} {'row':<48} {'ms/frame':>9} {'ns/vertex':>10} {'x baseline':>11} "
           f"{'cpu ms':>8}")
     for size, rows in results.items():
-        if size in ("loadavg_1min", "query"):
+        if size in ("loadavg_1min", "query", "query_first_call"):
             continue
         for name, r in rows.items():
             print(f"{size:>8} {name:<48} {r['ms']:9.3f} {r['ns_per_vertex']:10.1f} {r['ratio']:11.1f} "
@@ -190,6 +230,9 @@ def main(quick: bool = False) -> dict:
     for name, r in results["query"].items():
         print(f"{'':>8} {name:<56} {r['ms']:9.3f} {r['cpu_ms']:10.3f} {r['x_fft_step']:11.2f} "
               f"{r['x_fft_step_wall']:7.2f}")
+    for name, r in results["query_first_call"].items():
+        how = "loaded from Dr.Jit's disk cache" if r["from_disk_cache"] else f"compiled in {r['compile_ms']:.0f} ms"
+        print(f"query first call (drjit, {name}): {r['first_ms']:.1f} ms ({how}), then {r['second_ms']:.1f} ms")
     return results
 
 
