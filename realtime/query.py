@@ -7,9 +7,13 @@ point lies above the horizontal point (x, z)? For height fields (flat, perlin, s
 GerstnerPerlin, choppy spectrum) the rest point x0 solves ``x0 + D(x0, t) = x`` with D the horizontal
 displacement.
 
-**Fast path** (default, :func:`solve`, :func:`solve_blocks`): the strategy's kernel
-(:mod:`realtime.query_kernels`: float32 waves with float64 phases for the wave sums, the spectrum's
-own FFT grids of the time asked) and Newton on the offset ``u = x0 - x`` from ``u = 0``::
+**Fast path** (default): the strategy's kernel (:mod:`realtime.query_kernels`: float32 waves with
+float64 phases for the wave sums, the spectrum's own FFT grids of the time asked) and Newton on the
+offset ``u = x0 - x`` from ``u = 0``, run by one of two backends (``query(..., backend=)``,
+:func:`backend_of`): ``"drjit"`` (the default where Dr.Jit's LLVM backend is usable: the whole Newton
+and the answer as one compiled kernel per call, :mod:`realtime.query_jit`, :func:`solve_jit`) or
+``"numpy"`` (:func:`solve`, :func:`solve_blocks`; the fallback, and where the compiled Newton leaves
+points open). Both evaluate the same float32 numbers and agree within the kernels' float32 budget::
 
     u <- u - M^-1 r,   r = u + D(x + u),   M = [B.x T.x; B.z T.z] = I + dD/dx0
 
@@ -20,8 +24,9 @@ that does not reduce ``|r|_inf`` is halved up to :data:`DAMPING_HALVINGS` times 
 folds, J < 0, several rest points land on x, and |det M| ~ 0 nearby); points still open after
 :data:`STALL_ITER` steps start again from a 5 x 5 grid of offsets within the displacement bound
 (:func:`restarts`: Gerstner loops with ``steepness_mode = break`` trap Newton from u = 0 at ~1 % of
-their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on
-``workers`` threads (numpy's ufuncs release the GIL; default :data:`WORKERS`).
+their points; the compiled backend hands such points to the numpy path). The numpy backend takes the
+points in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on ``workers`` threads
+(numpy's ufuncs release the GIL; default :data:`WORKERS`); the compiled one runs on Dr.Jit's pool.
 **Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, :func:`fast_tol`: 1e-6 m in
 float32, raised to ``4 eps32 H`` for large displacements (H the strategy's horizontal offset bound:
 the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for float64 strategies.
@@ -67,8 +72,11 @@ EPS = float(np.finfo(np.float64).eps)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
 STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
 BACKENDS = ("auto", "drjit", "numpy")  # query(backend=...): backend_of()
-WORKERS = 1  # threads over the numpy kernels' blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
-# time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
+AUTO_MIN_POINTS = 2000  # "auto" takes numpy for wave sums below this many points: the compiled call costs
+# ~0.5-0.9 ms however few (tracing); same-run crossovers at load 1.6: sines ~4000 points, Gerstner ~1000
+# (the spectrum's compiled path is faster at any count: 1.4 ms against 9.6 ms at 4 points)
+WORKERS = 1  # threads over the numpy kernels' blocks (numpy's ufuncs release the GIL): 2 were slower in CPU
+# and wall time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
 
 class QueryError(OceanError, ArithmeticError):
@@ -289,7 +297,8 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     workers : threads: numpy, over the blocks of :data:`CHUNK` points (default :data:`WORKERS`);
         drjit, the size of Dr.Jit's thread pool for this call (default: the pool as it is, one
         thread per core unless set otherwise; the pool is global, so it is set and restored).
-    backend : ``"auto"`` (default: ``"drjit"`` where usable, else ``"numpy"``, :func:`backend_of`),
+    backend : ``"auto"`` (default: ``"drjit"`` where usable, else ``"numpy"``, :func:`backend_of`;
+        numpy also for wave sums at fewer than :data:`AUTO_MIN_POINTS` points, where it is faster),
         ``"drjit"`` (one fused compiled kernel per call, :mod:`realtime.query_jit`) or ``"numpy"``
         (:mod:`realtime.query_kernels`); both run the same inversion to the same tolerances. The
         exact path does not depend on it.
@@ -313,6 +322,11 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         n = n / np.linalg.norm(n, axis=1, keepdims=True)
     else:
         tol_pts = fast_tol(kern, xz, tol)
+        from .query_kernels import WaveSumKernel
+
+        if (backend == "auto" and use == "drjit" and len(xz) < AUTO_MIN_POINTS
+                and isinstance(kern, WaveSumKernel)):
+            use = "numpy"  # few points on a wave sum: the compiled call's fixed cost (its trace) is more
         if use == "drjit" and len(xz):
             x0, pos, n, v, res, it = solve_jit(kern, strategy, t, xz, tol_pts, max_iter, workers)
         else:

@@ -1,46 +1,58 @@
 """Compiled height queries: the whole damped Newton of :func:`realtime.query.solve` and the answer as
 one fused Dr.Jit LLVM kernel per call (SIMD-vectorised over the points, run on Dr.Jit's thread pool).
+The default backend of :func:`realtime.query.query` where it is usable (``backend="drjit"``).
 
 The numpy kernels of :mod:`realtime.query_kernels` spend ~40 array passes per Newton step, each a
 round trip through memory; here every point runs its own Newton in registers, so one kernel reads
-the query points once and writes the answers once. The kernels take the numbers of a
-:mod:`realtime.query_kernels` kernel (so both backends evaluate the same waves and grids):
+the query points once and writes the answers once (and small copy kernels lay the (N, 3) outputs out
+for numpy). The kernels take the numbers of a :mod:`realtime.query_kernels` kernel, so both backends
+evaluate the same waves and grids:
 
 * **Wave sums** (:class:`JitWaveSum`, from a :class:`~realtime.query_kernels.WaveSumKernel`): per
   wave ``theta_i = f32(reduce(k_i D_i.x + c_i)) + f32(k_i D_i).u``, the first term formed in float64
   and reduced to [-pi, pi] at every evaluation (the numpy kernel forms it once per query: the same
-  value), the rest in float32 with Dr.Jit's ``sincos``; the rows are the numpy kernel's weights
-  ``Ws``/``Wc`` on sin/cos. The error bound is the numpy kernel's ``(4 + n) eps32 sum a``
-  (``accuracy``), with Dr.Jit's float32 sin/cos in place of numpy's (both within 2 ulp on these
-  arguments; tests/test_query.py compares both backends with the float64 reference).
+  value up to the float64 rounding of the reduction, fused here), the rest in float32 with Dr.Jit's
+  ``sincos``; the rows are the numpy kernel's weights ``Ws``/``Wc`` on sin/cos. The error bound is the
+  numpy kernel's ``(4 + n) eps32 sum a`` (``accuracy``): Dr.Jit's float32 sin/cos err by < 0.8 eps32
+  (absolute, measured on 2e6 arguments within +-60 rad; numpy's by < 0.6 eps32), within the 2 ulp the
+  bound allows. tests/test_query.py compares both backends with each other and with the float64
+  reference.
 * **Spectrum** (:class:`JitSpectrum`, from a :class:`~realtime.query_kernels.SpectrumKernel`): the
-  strategy's own point-major grids ``(C, N, N, 8)`` of the time asked, gathered (``dr.gather``) at
-  the four corners of each point's cell with wrap-around by ``& (N - 1)`` (no padded copy), the cell
-  coordinates in float64; Newton uses the derivative of the bilinear interpolant, as the numpy
-  kernel does.
+  strategy's own point-major grids ``(C, N, N, 8)`` of the time asked, read at the four corners of
+  each point's cell by packet gathers (one 16-byte load per corner for the iterations, which need
+  Dx, Dz; 32 bytes for the answer, whose cache lines the iterations have made hot), wrapped by
+  ``& (N - 1)`` (no padded copy), the cell coordinates in float64 as in the numpy kernel; Newton uses
+  the derivative of the bilinear interpolant, as the numpy kernel does.
 
 **The inversion** is the numpy path's, per point: Newton from ``u = 0`` on ``r = u + D(x + u)``,
 ``u <- u - M^-1 r`` (``r`` itself where ``|det M| <= 1e-6``), a step that does not reduce
 ``|r|_inf`` halved up to :data:`realtime.query.DAMPING_HALVINGS` times (the last halving accepted),
 at most ``min(max_iter, STALL_ITER)`` steps, until ``|r|_inf <= tol``. It is written as one
-``dr.while_loop`` whose every iteration is one evaluation: an evaluation that is accepted becomes
-the new point and its Newton step the next trial, a rejected one halves the trial step. This is the
-same sequence of evaluations as the numpy path's nested loops (which stop a whole block at the
-iteration cap, the same per point). Points still open afterwards (folds: ~1 % of a breaking
-Gerstner sea) go to the numpy path with its restarts (:func:`realtime.query.solve_blocks`), so the
-guarantees (converged flags, :class:`~realtime.query.QueryError`, tolerances) are the numpy path's.
+symbolic ``dr.while_loop`` whose every iteration is one evaluation (an equivalent formulation of
+the numpy path's nested loops): an accepted evaluation becomes the new point and its Newton step the
+next trial, a rejected one halves the trial step; the same evaluations in the same order, per point
+(the numpy path stops a whole block at the iteration cap, which caps each point the same). Points
+still open afterwards (folds: ~1 % of the points above a breaking Gerstner sea) go to the numpy
+path with its restarts (:func:`realtime.query.solve_jit`), so the guarantees (converged flags,
+:class:`~realtime.query.QueryError`, tolerances) are the numpy path's.
 
-**No recompilation per call**: the wave numbers, phases, weights, grid scales, tolerances and the
-iteration cap are kernel inputs (``dr.opaque`` scalars, arrays), never literals, so a query at
-another time or of another sea with the same structure (wave count, rows, cascades, dtype) reuses
-the compiled kernel from Dr.Jit's cache (tests/test_query.py checks ``dr.kernel_history``'s
-``cache_hit``). The first call of a structure traces and compiles (or loads from Dr.Jit's disk cache).
+**No recompilation per call**: the wave numbers, phases, weights, grid scales, tolerance and the
+iteration cap are kernel inputs (``dr.opaque`` scalars, arrays), never literals, and every input
+array has one alignment (:data:`INPUT_ALIGN`), so a query at another time or of another sea with
+the same structure (wave count and rows, cascades, dtype) replays the compiled kernel from Dr.Jit's
+cache (tests/test_query.py checks ``dr.kernel_history``'s ``cache_hit`` and hashes). The first
+call of a structure in a process traces and compiles (60-110 ms of LLVM time for 1e5 points,
+``ocean-ref bench strategies``) or loads the kernel from Dr.Jit's disk cache (``~/.drjit``).
 
-**Availability** (:func:`available`): Dr.Jit's LLVM backend with libLLVM >= :data:`MIN_LLVM_MAJOR`
-(libLLVM 15 binds but aborts the process on ``llvm.minimum``/``maximum``, see
-docs/renderer-notes.md §8; these kernels use neither, but a process with libLLVM 15 is not trusted).
-Decided once per process from ``dr.has_backend`` and ``dr.detail.llvm_version`` (no kernel is run
-to find out); otherwise :func:`realtime.query.query` uses the numpy kernels.
+**Threads**: Dr.Jit's pool (default one thread per core); :func:`thread_pool` sets it for a call.
+
+**Availability** (:func:`available`): Dr.Jit's LLVM backend with libLLVM >= :data:`MIN_LLVM_MAJOR`.
+libLLVM 15 binds but aborts the process on ``llvm.minimum``/``maximum`` (docs/renderer-notes.md §8),
+which the Newton's ``dr.maximum`` lowers to, so the version is checked first. Decided once per
+process from ``dr.has_backend`` and ``dr.detail.llvm_version`` (no kernel is run to find out, so
+nothing can abort); otherwise :func:`realtime.query.query` uses the numpy kernels. ``ocean_ref``
+points Dr.Jit at the newest libLLVM >= 16 before it first imports drjit (ocean_ref/variant.py); a
+program using :mod:`realtime` alone may set ``DRJIT_LIBLLVM_PATH`` itself.
 """
 
 from __future__ import annotations
@@ -103,7 +115,7 @@ class _Types:
 
         self.dr = dr
         self.F = llvm.Float if np.dtype(dtype) == np.float32 else llvm.Float64
-        self.F32, self.F64, self.U, self.I, self.B = llvm.Float, llvm.Float64, llvm.UInt32, llvm.Int32, llvm.Bool
+        self.F32, self.F64, self.U, self.I = llvm.Float, llvm.Float64, llvm.UInt32, llvm.Int32
         f32 = np.dtype(dtype) == np.float32
         self.A4 = llvm.Array4f if f32 else llvm.Array4f64
         self.AX = llvm.ArrayXf if f32 else llvm.ArrayXf64

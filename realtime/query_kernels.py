@@ -5,7 +5,9 @@ A kernel holds one time t of one strategy and answers, for N query points x (flo
 (the rest point minus the query point, ``(2, N)``), the per-point rows its inversion and its answers
 need: the horizontal displacement ``D(x + u)``, the 2x2 derivative ``M = [B.x T.x; B.z T.z]`` of the
 horizontal map, and the values the answer is assembled from. The inversion itself (Newton on u) is
-:func:`realtime.query.solve`.
+:func:`realtime.query.solve` (the numpy backend); the compiled backend (:mod:`realtime.query_jit`)
+reads a kernel's numbers (waves, weights, scales, offset bound, accuracy) and runs the same Newton
+in one Dr.Jit kernel, and uses the numpy methods here only for the points it leaves open.
 
 **Wave sums** (sines, Gerstner, GerstnerPerlin's exact Gerstner twin) :class:`WaveSumKernel`. The
 phase ``theta_i = k_i D_i.x0 - omega_i t + phi_i`` is split as ``theta_i(x + u) = theta0_i(x) + k_i
@@ -28,7 +30,8 @@ the four corners of a cell are four gathers at fixed offsets of one index. The i
 pair (Dx, Dz) and take the derivative ``M`` of the *interpolant itself* (its corner differences), so
 Newton converges quadratically inside a cell; the answer gathers (eta, eta_x), (eta_z, dDx/dx),
 (dDz/dz, dDx/dz) once at the converged rest points, and the normal is made from the interpolated
-derivative fields, like the mesh's.
+derivative fields, like the mesh's. The padded tables are made on first use (the compiled backend
+reads the strategy's grids directly and never needs them).
 """
 
 from __future__ import annotations
@@ -179,7 +182,8 @@ class SpectrumKernel:
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
         # the strategy's horizontal_offset, on the grids of time t: sum over cascades of max |D|
-        self.offset = float(np.sum(np.maximum(np.abs(f[:, 1]).max(axis=(1, 2)), np.abs(f[:, 2]).max(axis=(1, 2)))))
+        dmax = [np.abs(f[:, q]).max(axis=(1, 2)) for q in (1, 2)]
+        self.offset = float(np.sum(np.maximum(*dmax)))
 
     def _pair(self, a, b):
         """Fields a, b (C, N, N) as one complex table of the C grids, each padded periodically to

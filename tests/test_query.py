@@ -16,7 +16,7 @@ from realtime.waves import make_strategy
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 CHOPPY = {"fft_size": 64, "choppiness": 1.0, "wind_speed": 14.0, "tile_sizes": [300.0, 48.0, 8.0]}
 # the kernel backends (realtime/query.py backend_of): the compiled one where Dr.Jit's LLVM backend works
-NO_JIT = pytest.mark.skipif(not available(), reason="Dr.Jit's LLVM backend (libLLVM >= 16) is not usable here")
+NO_JIT = pytest.mark.skipif(not available(), reason="Dr.Jit's LLVM backend (libLLVM >= 16) is not usable")
 BACKENDS = [pytest.param("drjit", marks=NO_JIT), "numpy"]
 
 
@@ -342,6 +342,20 @@ def test_compiled_threads_agree_and_backend_choice():
     np.testing.assert_array_equal(a.height, b.height)
     np.testing.assert_array_equal(a.rest, b.rest)
     assert backend_of("auto") == "drjit" and backend_of("numpy") == "numpy"
+    g = _sea("gerstner", t=1.5)
+
+    def jit_launches(strategy, pts, **kw):
+        with dr.scoped_set_flag(dr.JitFlag.KernelHistory):
+            query(strategy, pts, 1.5, **kw)
+            return [e for e in dr.kernel_history() if e["type"] == dr.KernelType.JIT]
+
+    from realtime.query import AUTO_MIN_POINTS
+
+    few = xz[: AUTO_MIN_POINTS - 1]
+    assert jit_launches(g, few) == []  # few points on a wave sum: auto takes the numpy kernels
+    assert jit_launches(g, few, backend="drjit") != []  # unless asked
+    assert jit_launches(g, _points(AUTO_MIN_POINTS)) != []
+    assert jit_launches(s, xz[:10]) != []  # the spectrum: compiled at any count
     saved = dict(QJ._STATE)
     try:
         QJ._STATE["ok"] = False  # as where libLLVM < 16 is all there is

@@ -14,13 +14,13 @@ given as a ratio to Gerstner (8 waves) in CPU and wall time, split into its FFT 
 sampling, and on a moving grid (new rest points every frame: the bilinear weights rebuilt; the
 static grid reuses them, as a camera at rest does). The spectrum's default path is the texture path
 (``waves.spectrum_path = "texture"``), whose CPU step is the FFT step and the atlas copy at any
-camera motion; the ``spectrum`` rows without that name time the mesh path. The height queries (:mod:`realtime.query`, 1e5
-random points within 200 m: each kernel backend, the compiled Dr.Jit one (:mod:`realtime.query_jit`,
-the default where usable) and the numpy kernels, on 1 and on 2 threads, and the float64 reference
-``exact=True``) as a ratio to one FFT step measured in the same rounds, in CPU time (the threads'
-time summed) and in wall time; and the compiled backend's first call per strategy (its kernel
-compiled, or loaded from Dr.Jit's disk cache), measured once. Run with ``ocean-ref bench strategies`` (``--quick``:
-fewer rounds and frames).
+camera motion; the ``spectrum`` rows without that name time the mesh path. The height queries
+(:mod:`realtime.query`, 1e5 random points within 200 m: each kernel backend, the compiled Dr.Jit one
+(:mod:`realtime.query_jit`, the default where usable) and the numpy kernels, on 1 and on 2 threads,
+and the float64 reference ``exact=True``) as a ratio to one FFT step measured in the same rounds, in
+CPU time (the threads' time summed) and in wall time; and the compiled backend's first call per
+strategy (its kernel compiled, or loaded from Dr.Jit's disk cache), measured once. Run with
+``ocean-ref bench strategies`` (``--quick``: fewer rounds and frames).
 """
 
 from __future__ import annotations
@@ -231,8 +231,10 @@ def main(quick: bool = False) -> dict:
         print(f"{'':>8} {name:<56} {r['ms']:9.3f} {r['cpu_ms']:10.3f} {r['x_fft_step']:11.2f} "
               f"{r['x_fft_step_wall']:7.2f}")
     for name, r in results["query_first_call"].items():
-        how = "loaded from Dr.Jit's disk cache" if r["from_disk_cache"] else f"compiled in {r['compile_ms']:.0f} ms"
-        print(f"query first call (drjit, {name}): {r['first_ms']:.1f} ms ({how}), then {r['second_ms']:.1f} ms")
+        how = ("loaded from Dr.Jit's disk cache" if r["from_disk_cache"]
+               else f"compiled in {r['compile_ms']:.0f} ms")
+        print(f"query first call (drjit, {name}): {r['first_ms']:.1f} ms ({how}), "
+              f"then {r['second_ms']:.1f} ms")
     return results
 
 
