@@ -254,7 +254,8 @@ def fast_tol(kern, xz, tol=None) -> np.ndarray:
                           ULPS * EPS * np.maximum(np.abs(xz).max(axis=1), 1.0))
     floor = TOL_FLOOR32 if tol is None else float(tol)
     eps32 = float(np.finfo(np.float32).eps)
-    return np.full(len(xz), max(floor, ULPS32 * eps32 * kern.offset))
+    # one value for every point: a read-only broadcast (no per-point memory to fill)
+    return np.broadcast_to(np.float64(max(floor, ULPS32 * eps32 * kern.offset)), (len(xz),))
 
 
 def backend_of(backend: str = "auto") -> str:
@@ -347,7 +348,7 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
                          f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
                          f"t = {t:g} s)")
     v = np.zeros((len(xz), 3)) if v is None else v
-    return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,
+    return QueryResult(position=pos, height=np.ascontiguousarray(pos[:, 1]), normal=n, velocity=v, rest=x0,
                        residual=res, converged=ok, iterations=it, tol=tol_pts)
 
 

@@ -136,7 +136,7 @@ def _tol(T, F, tol):
     """The tolerance as a kernel input: one opaque scalar where it is the same at every point (the
     float32 kernels' :func:`realtime.query.fast_tol`), else an array."""
     tol = np.asarray(tol, np.float64)
-    if tol.size and tol.min() == tol.max():
+    if tol.size and (tol.strides == (0,) or tol.min() == tol.max()):
         return T.dr.opaque(F, float(tol[0]))
     return F(_aligned(tol.astype(np.float32 if F is T.F32 else np.float64), INPUT_ALIGN))
 

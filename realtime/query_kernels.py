@@ -181,9 +181,14 @@ class SpectrumKernel:
         self.with_velocity = bool(with_velocity)
         self.horizontal = strategy.choppiness > 0.0
         self.accuracy = 0.0
-        # the strategy's horizontal_offset, on the grids of time t: sum over cascades of max |D|
-        dmax = [np.abs(f[:, q]).max(axis=(1, 2)) for q in (1, 2)]
-        self.offset = float(np.sum(np.maximum(*dmax)))
+        # the strategy's horizontal_offset, on the grids of time t: sum over cascades of max |D| (cached
+        # on the strategy for its cached grids of t: queries at the frame's time skip the pass)
+        key = (float(t), id(strategy._grids(t)))
+        cached = getattr(strategy, "_query_offset", None)
+        if cached is None or cached[0] != key:
+            dmax = [np.abs(f[:, q]).max(axis=(1, 2)) for q in (1, 2)]
+            cached = strategy._query_offset = (key, float(np.sum(np.maximum(*dmax))))
+        self.offset = cached[1]
 
     def _pair(self, a, b):
         """Fields a, b (C, N, N) as one complex table of the C grids, each padded periodically to
