@@ -31,7 +31,10 @@ at most ``min(max_iter, STALL_ITER)`` steps, until ``|r|_inf <= tol``. It is wri
 symbolic ``dr.while_loop`` whose every iteration is one evaluation (an equivalent formulation of
 the numpy path's nested loops): an accepted evaluation becomes the new point and its Newton step the
 next trial, a rejected one halves the trial step; the same evaluations in the same order, per point
-(the numpy path stops a whole block at the iteration cap, which caps each point the same). Points
+(the numpy path stops a whole block at the iteration cap, which caps each point the same). A fixed,
+unrolled count of evaluations with per-lane masking measured slower: 5 evaluations (the fewest that
+left no point open on the default seas) took 1.24x (Gerstner) and 1.08x (spectrum) the loop's
+kernel time, 4 left 1.4-1.6 % of the points open (1e5 points, 1 thread, load 2.5). Points
 still open afterwards (folds: ~1 % of the points above a breaking Gerstner sea) go to the numpy
 path with its restarts (:func:`realtime.query.solve_jit`), so the guarantees (converged flags,
 :class:`~realtime.query.QueryError`, tolerances) are the numpy path's.
