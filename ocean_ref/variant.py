@@ -24,10 +24,10 @@ import sys
 import threading
 from dataclasses import dataclass
 
+from realtime.query_jit import MIN_LLVM_MAJOR  # the one bound, libLLVM >= 16 (declared there)
+
 from .errors import VariantError
 
-MIN_LLVM_MAJOR = 16  # 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8); 16-18 untested, 19
-                     # measured good
 VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 LIB_DIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib/wsl/lib", "/usr/lib64",
             "/usr/lib")

@@ -69,6 +69,7 @@ ULPS = 16.0  # ... raised to ULPS x eps |x| for far points (eps of float64)
 TOL_FLOOR32 = 1e-6  # m, the fast kernels' horizontal tolerance in float32 (query_kernels.py)
 ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
+DET_MIN = 1e-6  # the fast path's |det M| at or below which the Newton step is r itself (a fixed-point step)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
 STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
 BACKENDS = ("auto", "drjit", "numpy")  # query(backend=...): backend_of()
@@ -360,7 +361,7 @@ def _newton_step(kern, rows, r):
     """``M^-1 r`` with M the kernel's 2x2 derivative of the horizontal map (r where |det M| ~ 0)."""
     bx, bz, tx, tz = kern.jacobian(rows)
     det = bx * tz - tx * bz
-    ok = np.abs(det) > 1e-6
+    ok = np.abs(det) > DET_MIN
     if ok.all():
         inv = 1 / det
         return np.stack([(tz * r[0] - tx * r[1]) * inv, (bx * r[1] - bz * r[0]) * inv])

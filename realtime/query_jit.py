@@ -65,8 +65,10 @@ import math
 
 import numpy as np
 
-MIN_LLVM_MAJOR = 16  # libLLVM 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8)
-DET_MIN = 1e-6  # |det M| at or below which the Newton step is r itself (realtime/query.py _newton_step)
+from .query import DET_MIN
+
+MIN_LLVM_MAJOR = 16  # 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8); 16-18 untested, 19
+# measured good (also ocean_ref/variant.py's bound for the Mitsuba variants)
 TWO_PI = 2.0 * math.pi
 INPUT_ALIGN = 16  # bytes: the alignment of every input array (numpy's own), so one IR per structure
 
@@ -84,13 +86,6 @@ def available() -> bool:
             ok = False
         _STATE["ok"] = ok
     return _STATE["ok"]
-
-
-def thread_count() -> int:
-    """Threads of Dr.Jit's pool (its default: one per core)."""
-    import drjit as dr
-
-    return int(dr.thread_count())
 
 
 @contextlib.contextmanager
