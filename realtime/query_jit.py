@@ -66,10 +66,10 @@ import math
 import numpy as np
 
 from .query import DET_MIN
+from .query_kernels import TWO_PI
 
 MIN_LLVM_MAJOR = 16  # 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8); 16-18 untested, 19
 # measured good (also ocean_ref/variant.py's bound for the Mitsuba variants)
-TWO_PI = 2.0 * math.pi
 INPUT_ALIGN = 16  # bytes: the alignment of every input array (numpy's own), so one IR per structure
 
 _STATE: dict = {}
