@@ -303,7 +303,7 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         numpy also for wave sums at fewer than :data:`AUTO_MIN_POINTS` points, where it is faster),
         ``"drjit"`` (one fused compiled kernel per call, :mod:`realtime.query_jit`) or ``"numpy"``
         (:mod:`realtime.query_kernels`); both run the same inversion to the same tolerances. The
-        exact path does not depend on it.
+        exact path does not depend on it (nor imports Dr.Jit for it).
 
     Raises
     ------
@@ -313,7 +313,8 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     """
     xz = _as_points(xz)
     t = float(t)
-    use = backend_of(backend)
+    if backend not in BACKENDS:
+        raise QueryError(f"unknown query backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if workers is not None and not int(workers) >= 1:
         raise QueryError(f"workers must be >= 1; got {workers}")
     kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
@@ -326,9 +327,10 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         tol_pts = fast_tol(kern, xz, tol)
         from .query_kernels import WaveSumKernel
 
-        if (backend == "auto" and use == "drjit" and len(xz) < AUTO_MIN_POINTS
-                and isinstance(kern, WaveSumKernel)):
+        if backend == "auto" and len(xz) < AUTO_MIN_POINTS and isinstance(kern, WaveSumKernel):
             use = "numpy"  # few points on a wave sum: the compiled call's fixed cost (its trace) is more
+        else:  # (Dr.Jit is imported only here, where the compiled path may run)
+            use = backend_of(backend)
         if use == "drjit" and len(xz):
             x0, pos, n, v, res, it = solve_jit(kern, strategy, t, xz, tol_pts, max_iter, workers)
         else:
