@@ -7,9 +7,13 @@ point lies above the horizontal point (x, z)? For height fields (flat, perlin, s
 GerstnerPerlin, choppy spectrum) the rest point x0 solves ``x0 + D(x0, t) = x`` with D the horizontal
 displacement.
 
-**Fast path** (default, :func:`solve`, :func:`solve_blocks`): the strategy's kernel
-(:mod:`realtime.query_kernels`: float32 waves with float64 phases for the wave sums, the spectrum's
-own FFT grids of the time asked) and Newton on the offset ``u = x0 - x`` from ``u = 0``::
+**Fast path** (default): the strategy's kernel (:mod:`realtime.query_kernels`: float32 waves with
+float64 phases for the wave sums, the spectrum's own FFT grids of the time asked) and Newton on the
+offset ``u = x0 - x`` from ``u = 0``, run by one of two backends (``query(..., backend=)``,
+:func:`backend_of`): ``"drjit"`` (the default where Dr.Jit's LLVM backend is usable: the whole Newton
+and the answer as one compiled kernel per call, :mod:`realtime.query_jit`, :func:`solve_jit`) or
+``"numpy"`` (:func:`solve`, :func:`solve_blocks`; the fallback, and where the compiled Newton leaves
+points open). Both evaluate the same float32 numbers and agree within the kernels' float32 budget::
 
     u <- u - M^-1 r,   r = u + D(x + u),   M = [B.x T.x; B.z T.z] = I + dD/dx0
 
@@ -20,8 +24,9 @@ that does not reduce ``|r|_inf`` is halved up to :data:`DAMPING_HALVINGS` times 
 folds, J < 0, several rest points land on x, and |det M| ~ 0 nearby); points still open after
 :data:`STALL_ITER` steps start again from a 5 x 5 grid of offsets within the displacement bound
 (:func:`restarts`: Gerstner loops with ``steepness_mode = break`` trap Newton from u = 0 at ~1 % of
-their points). The points go in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on
-``workers`` threads (numpy's ufuncs release the GIL; default :data:`WORKERS`).
+their points; the compiled backend hands such points to the numpy path). The numpy backend takes the
+points in blocks of :data:`CHUNK` (the work arrays stay in the L2 cache), on ``workers`` threads
+(numpy's ufuncs release the GIL; default :data:`WORKERS`); the compiled one runs on Dr.Jit's pool.
 **Convergence criterion**: ``|P_h(x0) - x|_inf <= tol`` per point, :func:`fast_tol`: 1e-6 m in
 float32, raised to ``4 eps32 H`` for large displacements (H the strategy's horizontal offset bound:
 the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for float64 strategies.
@@ -64,10 +69,15 @@ ULPS = 16.0  # ... raised to ULPS x eps |x| for far points (eps of float64)
 TOL_FLOOR32 = 1e-6  # m, the fast kernels' horizontal tolerance in float32 (query_kernels.py)
 ULPS32 = 4.0  # ... raised to ULPS32 x eps32 x the horizontal offset bound
 EPS = float(np.finfo(np.float64).eps)
+DET_MIN = 1e-6  # the fast path's |det M| at or below which the Newton step is r itself (a fixed-point step)
 CHUNK = 16384  # points per block: a block's (waves, points) float32 arrays stay in the 2 MB L2
 STALL_ITER = 12  # Newton steps per start before the fast path tries the next start (restarts())
-WORKERS = 1  # threads over the blocks (numpy's ufuncs release the GIL): 2 were slower in CPU and wall
-# time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
+BACKENDS = ("auto", "drjit", "numpy")  # query(backend=...): backend_of()
+AUTO_MIN_POINTS = 2000  # "auto" takes numpy for wave sums below this many points: the compiled call costs
+# ~0.5-0.9 ms however few (tracing); same-run crossovers at load 1.6: sines ~4000 points, Gerstner ~1000
+# (the spectrum's compiled path is faster at any count: 1.4 ms against 9.6 ms at 4 points)
+WORKERS = 1  # threads over the numpy kernels' blocks (numpy's ufuncs release the GIL): 2 were slower in CPU
+# and wall time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
 
 class QueryError(OceanError, ArithmeticError):
@@ -245,11 +255,31 @@ def fast_tol(kern, xz, tol=None) -> np.ndarray:
                           ULPS * EPS * np.maximum(np.abs(xz).max(axis=1), 1.0))
     floor = TOL_FLOOR32 if tol is None else float(tol)
     eps32 = float(np.finfo(np.float32).eps)
-    return np.full(len(xz), max(floor, ULPS32 * eps32 * kern.offset))
+    # one value for every point: a read-only broadcast (no per-point memory to fill)
+    return np.broadcast_to(np.float64(max(floor, ULPS32 * eps32 * kern.offset)), (len(xz),))
+
+
+def backend_of(backend: str = "auto") -> str:
+    """The kernel backend a query uses: ``"drjit"`` (:mod:`realtime.query_jit`, the default where
+    Dr.Jit's LLVM backend is usable: :func:`realtime.query_jit.available`) or ``"numpy"``
+    (:mod:`realtime.query_kernels`). ``"drjit"`` where it is not usable raises :class:`QueryError`."""
+    if backend not in BACKENDS:
+        raise QueryError(f"unknown query backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if backend == "numpy":
+        return "numpy"
+    from .query_jit import available
+
+    if available():
+        return "drjit"
+    if backend == "drjit":
+        raise QueryError("query backend 'drjit' is not usable here (Dr.Jit's LLVM backend needs "
+                         "libLLVM >= 16); use backend='numpy' or 'auto'")
+    return "numpy"
 
 
 def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity: bool = True,
-          strict: bool = True, exact: bool = False, workers: int = WORKERS) -> QueryResult:
+          strict: bool = True, exact: bool = False, workers: int | None = None,
+          backend: str = "auto") -> QueryResult:
     """Height, normal and velocity of ``strategy``'s surface above the points ``xz`` (N, 2) at ``t``.
 
     Parameters
@@ -266,25 +296,49 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
         float64 phases, the spectrum's own FFT grids); True: the float64 reference path (the
         float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Strategies
         without a kernel (flat, Perlin) always take the exact path.
-    workers : threads for the kernel's blocks of :data:`CHUNK` points.
+    workers : threads: numpy, over the blocks of :data:`CHUNK` points (default :data:`WORKERS`);
+        drjit, the size of Dr.Jit's thread pool for this call (default: the pool as it is, one
+        thread per core unless set otherwise; the pool is global, so it is set and restored).
+    backend : ``"auto"`` (default: ``"drjit"`` where usable, else ``"numpy"``, :func:`backend_of`;
+        numpy also for wave sums at fewer than :data:`AUTO_MIN_POINTS` points, where it is faster),
+        ``"drjit"`` (one fused compiled kernel per call, :mod:`realtime.query_jit`) or ``"numpy"``
+        (:mod:`realtime.query_kernels`); both run the same inversion to the same tolerances. The
+        exact path does not depend on it (nor imports Dr.Jit for it).
 
     Raises
     ------
     QueryError
-        Bad points (shape, NaN), or non-convergence with ``strict``.
+        Bad points (shape, NaN), an unknown or unusable ``backend``, or non-convergence with
+        ``strict``.
     """
     xz = _as_points(xz)
     t = float(t)
+    if backend not in BACKENDS:
+        raise QueryError(f"unknown query backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    if workers is not None and not int(workers) >= 1:
+        raise QueryError(f"workers must be >= 1; got {workers}")
     kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
     if kern is None:
         strategy = precise(strategy)
         x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
         v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
+        n = n / np.linalg.norm(n, axis=1, keepdims=True)
     else:
         tol_pts = fast_tol(kern, xz, tol)
-        x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
-        u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter, workers)
-        x0 = xz + u.T.astype(np.float64)
+        from .query_kernels import WaveSumKernel
+
+        if backend == "auto" and len(xz) < AUTO_MIN_POINTS and isinstance(kern, WaveSumKernel):
+            use = "numpy"  # few points on a wave sum: the compiled call's fixed cost (its trace) is more
+        else:  # (Dr.Jit is imported only here, where the compiled path may run)
+            use = backend_of(backend)
+        if use == "drjit" and len(xz):
+            x0, pos, n, v, res, it = solve_jit(kern, strategy, t, xz, tol_pts, max_iter, workers)
+        else:
+            x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
+            u, pos, n, v, res, it = solve_blocks(kern, x, z, tol_pts, max_iter,
+                                                 WORKERS if workers is None else workers)
+            x0 = xz + u.T.astype(np.float64)
+            n = n / np.linalg.norm(n, axis=1, keepdims=True)
         ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
@@ -296,9 +350,8 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
                          f"{within} (largest residual {res[bad].max():.3g} m at "
                          f"x, z = {xz[bad[0], 0]:g}, {xz[bad[0], 1]:g}; strategy '{strategy.name}', "
                          f"t = {t:g} s)")
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
     v = np.zeros((len(xz), 3)) if v is None else v
-    return QueryResult(position=pos, height=pos[:, 1].copy(), normal=n, velocity=v, rest=x0,
+    return QueryResult(position=pos, height=np.ascontiguousarray(pos[:, 1]), normal=n, velocity=v, rest=x0,
                        residual=res, converged=ok, iterations=it, tol=tol_pts)
 
 
@@ -310,7 +363,7 @@ def _newton_step(kern, rows, r):
     """``M^-1 r`` with M the kernel's 2x2 derivative of the horizontal map (r where |det M| ~ 0)."""
     bx, bz, tx, tz = kern.jacobian(rows)
     det = bx * tz - tx * bz
-    ok = np.abs(det) > 1e-6
+    ok = np.abs(det) > DET_MIN
     if ok.all():
         inv = 1 / det
         return np.stack([(tz * r[0] - tx * r[1]) * inv, (bx * r[1] - bz * r[0]) * inv])
@@ -384,6 +437,36 @@ def solve(kern, x, z, tol, max_iter: int, u0=None):
     return u, rows, res, it
 
 
+def solve_jit(kern, strategy, t: float, xz, tol, max_iter: int, workers: int | None = None):
+    """The inversion and the answer as one compiled kernel (:mod:`realtime.query_jit`), the points
+    it leaves open (folds) then solved by the numpy path with its restarts (:func:`solve_blocks`).
+
+    Returns (rest points (N, 2), positions (N, 3), unit normals (N, 3), velocity (N, 3) or None,
+    residual (N,), iterations (the most any point used))."""
+    from .query_jit import compiled, thread_pool
+
+    cap = min(max_iter, STALL_ITER)
+    with thread_pool(workers):
+        x0, pos, nrm, vel, res, steps = compiled(kern, strategy, t).run(xz, tol, cap, DAMPING_HALVINGS)
+    it = int(steps.max()) if steps.size else 0
+    bad = np.flatnonzero(res > tol)
+    if bad.size:  # where Newton from u = 0 stalled: the numpy path from u = 0, then its restarts
+        x0, pos, nrm, res = (np.array(a) for a in (x0, pos, nrm, res))  # writable copies
+        vel = None if vel is None else np.array(vel)
+        ub, pb, nb, vb, rb, itb = solve_blocks(kern, xz[bad, 0].copy(), xz[bad, 1].copy(), tol[bad],
+                                               max_iter, 1)
+        won = rb < res[bad]
+        w = bad[won]
+        x0[w] = xz[w] + ub[:, won].T.astype(np.float64)
+        pos[w] = pb[won]
+        nrm[w] = nb[won] / np.linalg.norm(nb[won], axis=1, keepdims=True)
+        res[w] = rb[won]
+        if vel is not None:
+            vel[w] = vb[won]
+        it = max(it, itb)
+    return x0, pos, nrm, vel, res, it
+
+
 _POOLS: dict = {}
 
 
@@ -439,5 +522,5 @@ def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
             None if vel[0] is None else np.concatenate(vel), np.concatenate(res), max(it))
 
 
-__all__ = ["QueryError", "QueryResult", "query", "kernel", "invert", "solve", "solve_blocks", "velocity",
-           "VELOCITY_STEP"]
+__all__ = ["QueryError", "QueryResult", "query", "backend_of", "kernel", "invert", "solve", "solve_blocks",
+           "solve_jit", "velocity", "BACKENDS", "VELOCITY_STEP"]
