@@ -135,3 +135,29 @@ def test_leave_one_out_unbiased_mse_equals_the_u_statistic_without_that_pass():
     # the selection by flat index equals the boolean one, in float64
     np.testing.assert_array_equal(d, np.stack([t.astype(np.float64)[mask] for t in test])
                                   - np.stack([r.astype(np.float64)[mask] for r in ref]))
+
+
+def test_allowed_difference_known_answers_and_coverage():
+    # equal dof and widths: the difference's dof is 2 nu (Welch-Satterthwaite), standard error sqrt 2 s
+    nu, s = 7, 0.01
+    a = I.Interval(1.0, I.t_quantile(nu) * s, 16, "jackknife over 8 groups", dof=nu)
+    b = I.Interval(1.0, I.t_quantile(nu) * s, 16, "jackknife over 8 groups", dof=nu)
+    assert I.allowed_difference(a, b) == pytest.approx(stats.t.ppf(0.975, 2 * nu) * math.sqrt(2) * s)
+    assert I.allowed_difference(a, b, 10) == pytest.approx(stats.t.ppf(1 - 0.025 / 10, 2 * nu) * math.sqrt(2) * s)
+    # an exact number adds nothing: the bound is the other's t at its own dof
+    e = I.Interval.exact(1.0)
+    assert I.allowed_difference(a, e) == pytest.approx(a.half_width)
+    assert I.allowed_difference(e, e) == 0.0
+    assert I.allowed_difference(a, I.Interval(1.0, math.inf, 2, "one pass")) == math.inf
+    # coverage: jackknife intervals over 8 groups of two independent estimates, 12 compared at once
+    rng = np.random.default_rng(7)
+    m, trials, misses = 12, 400, 0
+    for _ in range(trials):
+        ivs = []
+        for _side in range(2):
+            x = rng.standard_t(3, size=(m, 8))  # heavy-ish tails, as pass groups of a glinting sea
+            ivs.append([I.from_passes(row, method="batch means") for row in x])
+        misses += any(abs(p.value - q.value) > I.allowed_difference(p, q, m) for p, q in zip(*ivs, strict=True))
+    assert misses / trials <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / trials)  # the family-wise level
+    # the normal quantile in place of t would not hold it at these dof
+    assert stats.norm.ppf(1 - 0.025 / m) < stats.t.ppf(1 - 0.025 / m, 14)

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from ocean_ref.experiments import run_compare
 from ocean_ref.metrics import intervals as I
@@ -22,7 +21,7 @@ HEADLINES = ("rmse_unbiased", "mae", "ciede2000_mean", "hdr_flip")
 
 
 def _interval(rec: dict) -> I.Interval:
-    return I.Interval(rec["value"], rec["half_width"], rec["n_passes"], rec["method"])
+    return I.Interval.from_dict(rec)
 
 
 @pytest.mark.gl
@@ -30,8 +29,8 @@ def _interval(rec: dict) -> I.Interval:
 def test_far_apart_seeds_agree_within_their_intervals(tmp_path):
     """Two compares of the default scene, seeds 0 and 1000003 (no pass in common: hashed pass seeds),
     16 spp: every headline of every path-traced experiment agrees within the interval of the
-    difference. m headlines are compared at once, so each at the Bonferroni level 0.05 / m:
-    |a - b| <= z(1 - 0.025 / m) / z(0.975) * sqrt(h_a^2 + h_b^2)."""
+    difference. m headlines are compared at once, so each at the Bonferroni level 0.05 / m, with the
+    Student t of the difference's Welch-Satterthwaite degrees of freedom (I.allowed_difference)."""
     runs = []
     for seed in (0, 1000003):
         res = run_compare(DEFAULT_SCENE, out_dir=tmp_path / str(seed), spp=16, size=SMALL,
@@ -40,10 +39,9 @@ def test_far_apart_seeds_agree_within_their_intervals(tmp_path):
         runs.append(res.metrics["experiments"])
     pairs = [(n, k, _interval(runs[0][n]["intervals"][k]), _interval(runs[1][n]["intervals"][k]))
              for n in ("deep", "fog", "specular") for k in HEADLINES]
-    widen = stats.norm.ppf(1 - 0.025 / len(pairs)) / stats.norm.ppf(0.975)
     for n, k, a, b in pairs:
         assert a.n_passes == b.n_passes == 16 and a.half_width > 0 and b.half_width > 0, (n, k)
-        assert abs(a.value - b.value) <= widen * np.hypot(a.half_width, b.half_width), (n, k, a, b)
+        assert abs(a.value - b.value) <= I.allowed_difference(a, b, len(pairs)), (n, k, a, b)
     # and the control and the matched-side experiments are exact: the same numbers for both seeds
     assert runs[0]["control"]["intervals"]["mae"] == runs[1]["control"]["intervals"]["mae"]
     assert runs[0]["control"]["intervals"]["mae"]["half_width"] == 0.0
@@ -139,7 +137,8 @@ def test_convergence_gives_passes_to_the_widest_interval(tmp_path):
     for n in ("fog", "specular"):
         iv = res.metrics["experiments"][n]["intervals"]["rmse_unbiased"]
         assert conv["passes"][n] >= 8 and iv["n_passes"] == conv["passes"][n]
-        assert iv["relative"] <= 0.06 or conv["passes"][n] >= 128
+        need = conv["passes"][n] * (iv["relative"] / 0.06) ** 2  # 1/sqrt(passes): beyond reach, none spent
+        assert iv["relative"] <= 0.06 or conv["passes"][n] >= 128 or need > 128
     assert max(conv["passes"].values()) > 8  # something needed more passes at 8 spp
     loose = run_compare(DEFAULT_SCENE, out_dir=tmp_path / "b", spp=8, size=SMALL, experiments="fog",
                         progress=False, write_report=False, target=0.99, budget_s=600,
@@ -148,3 +147,33 @@ def test_convergence_gives_passes_to_the_widest_interval(tmp_path):
     assert loose.metrics["convergence"]["stopped"] == "resolved"
     js = json.loads((tmp_path / "a" / "metrics.json").read_text())
     assert js["convergence"] == conv
+
+
+def test_convergence_spends_no_passes_out_of_reach():
+    """An experiment whose estimated passes to the target exceed MAX_PASSES (a rare huge sample widens
+    its interval that much) or the budget left gets none: the others get the budget, and it stays
+    unresolved; one within reach gets what it needs."""
+    from types import SimpleNamespace
+
+    from ocean_ref.experiments.measure import MAX_PASSES, Convergence, _converge
+
+    said, runs = [], []
+    errors = {"heavy": I.Interval(0.08, 0.08, 16, "j", dof=15),  # +-100 %: ~6400 passes for 5 %
+              "slow": I.Interval(1.0, 0.08, 16, "j", dof=15),  # 8 %: ~41 passes, 40 s at 1.6 s a pass
+              "deep": I.Interval(1.0, 0.065, 16, "j", dof=15)}  # 6.5 %: 28 passes, 7.2 s at 0.6 s
+    results = {n: SimpleNamespace(headline=SimpleNamespace(passes=True)) for n in errors}
+    rate = {"heavy": 0.2, "slow": 1.6, "deep": 0.6}
+
+    def run(name, passes):
+        runs.append((name, passes))
+        errors[name] = I.Interval(errors[name].value, 0.04 * errors[name].value, passes, "j", dof=passes - 1)
+        conv.passes[name] = passes
+
+    import time
+    conv = Convergence(0.05, 30.0, {n: 16 for n in errors})
+    renders = SimpleNamespace(say=said.append)
+    _converge(renders, run, results, errors, rate, conv, time.perf_counter())
+    assert runs == [("deep", 28)]  # heavy: beyond MAX_PASSES; slow: 40 s more than the 30 s budget
+    assert 6400 > MAX_PASSES and conv.stopped in ("budget", "max passes")
+    assert any("heavy stays at 16 passes" in m and f"more than the {MAX_PASSES} passes" in m for m in said)
+    assert any("slow stays at 16 passes" in m and "of the budget left" in m for m in said)

@@ -13,7 +13,9 @@ what the samplers buy.
    A second compare with a far-apart seed (:data:`SEEDS`: no pass in common, hashed pass seeds)
    follows, and every path-traced headline (rmse_unbiased, MAE, CIEDE2000, HDR-FLIP) of the two is
    checked for agreement within the interval of their difference, each at the Bonferroni level
-   0.05 / m for the m headlines compared (as ``tests/test_verdict.py`` does at 64x36).
+   0.05 / m for the m headlines compared, with the Student t of the difference's Welch-Satterthwaite
+   degrees of freedom (:func:`~ocean_ref.metrics.intervals.allowed_difference`; as
+   ``tests/test_verdict.py`` does at 64x36).
 2. **Samplers at equal time**: the physical pairs of deep, fog and specular at 160x90 (``--quick``:
    80x45), 16 passes of 4 spp, with each Mitsuba sampler (``independent``, ``stratified``,
    ``multijitter``, ``orthogonal``, ``ldsampler``; each pass has its own seed, so the scrambles of
@@ -59,14 +61,13 @@ def agreement(a: dict, b: dict) -> list[dict]:
     The noise-free error (rmse_unbiased) must agree at any spp; the metrics that include the noise
     (MAE, CIEDE2000, HDR-FLIP) rise with it, so two compares that converged to different spp are
     expected to differ by that bias: there ``agrees`` is None (not comparable) unless the spp match."""
-    from scipy import stats
+    from ..metrics.intervals import Interval, allowed_difference
 
     pairs = [(n, k, a[n]["intervals"][k], b[n]["intervals"][k]) for n in a
              if n in b and a[n].get("spp") for k in HEADLINES if k in a[n]["intervals"]]
-    widen = float(stats.norm.ppf(1 - 0.025 / max(len(pairs), 1)) / stats.norm.ppf(0.975))
     rows = []
     for n, k, x, y in pairs:
-        allowed = widen * float(np.hypot(x["half_width"], y["half_width"]))
+        allowed = allowed_difference(Interval.from_dict(x), Interval.from_dict(y), len(pairs))
         diff = abs(x["value"] - y["value"])
         same_spp = a[n]["spp"] == b[n]["spp"]
         rows.append({"experiment": n, "metric": k, "a": x["value"], "b": y["value"], "difference": diff,

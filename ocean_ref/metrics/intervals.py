@@ -33,6 +33,8 @@ References
 ----------
 Efron, B., Stein, C. (1981). The jackknife estimate of variance. Ann. Statist. 9(3), 586-596.
 Efron, B., Tibshirani, R. J. (1993). An Introduction to the Bootstrap. Chapman & Hall.
+Welch, B. L. (1947). The generalization of 'Student's' problem when several different population
+variances are involved. Biometrika 34(1-2), 28-35.
 """
 
 from __future__ import annotations
@@ -67,7 +69,10 @@ class Interval:
 
     ``method`` names how it was made ("exact" for a deterministic number, half-width 0; "batch means
     over K passes"; "jackknife over G pass groups"; ...). ``spp``: the samples per pixel behind the
-    value, when it comes from a render (then :meth:`spp_to_resolve` is defined).
+    value, when it comes from a render (then :meth:`spp_to_resolve` is defined). ``dof``: the degrees
+    of freedom of the Student t behind the half-width (K - 1 for batch means, G - 1 for a jackknife
+    over G groups; None: ``n_passes - 1``, inf for an exact number), which :func:`allowed_difference`
+    needs.
     """
 
     value: float
@@ -76,11 +81,21 @@ class Interval:
     method: str
     level: float = LEVEL
     spp: int | None = None
+    dof: float | None = None
 
     @classmethod
     def exact(cls, value: float) -> Interval:
         """A deterministic number (no Monte Carlo noise): half-width 0."""
         return cls(float(value), 0.0, 0, "exact")
+
+    def __post_init__(self):
+        if self.dof is None:  # the default: n_passes - 1 (inf for an exact number or one pass)
+            dof = math.inf if self.half_width == 0.0 or self.n_passes < 2 else float(self.n_passes - 1)
+            object.__setattr__(self, "dof", dof)
+
+    @property
+    def degrees_of_freedom(self) -> float:
+        return float(self.dof)
 
     @property
     def lo(self) -> float:
@@ -137,8 +152,9 @@ class Interval:
         """JSON record: value, half_width, level, n_passes, method, relative, resolved, passes/spp to
         resolve at ``rel``."""
         r = self.relative
+        dof = self.degrees_of_freedom
         return {"value": self.value, "half_width": self.half_width, "level": self.level,
-                "n_passes": self.n_passes, "method": self.method,
+                "n_passes": self.n_passes, "method": self.method, "dof": dof if np.isfinite(dof) else None,
                 "relative": r if np.isfinite(r) else None, "resolved": self.resolved(rel),
                 "passes_to_resolve": self.passes_to_resolve(rel), "spp_to_resolve": self.spp_to_resolve(rel)}
 
@@ -146,8 +162,9 @@ class Interval:
     def from_dict(cls, d: dict, spp: int | None = None) -> Interval:
         """The interval of a :meth:`to_dict` record (as metrics.json holds it: a non-finite number is
         written as a string, e.g. the "inf" half-width of a jackknife over 2 passes)."""
+        dof = d.get("dof")
         return cls(float(d["value"]), float(d["half_width"]), int(d["n_passes"]), d["method"],
-                   float(d.get("level", LEVEL)), spp)
+                   float(d.get("level", LEVEL)), spp, None if dof is None else float(dof))
 
     def sqrt(self) -> Interval:
         """The interval of sqrt(value), for a value >= 0 in expectation (e.g. an unbiased MSE -> RMSE).
@@ -159,7 +176,36 @@ class Interval:
         hi = math.sqrt(max(self.hi, 0.0))
         lo = math.sqrt(max(self.lo, 0.0))
         return Interval(v, max(hi - v, v - lo), self.n_passes, self.method + ", square root of",
-                        self.level, self.spp)
+                        self.level, self.spp, self.dof)
+
+
+def allowed_difference(a: Interval, b: Interval, comparisons: int = 1, level: float = LEVEL) -> float:
+    """The largest |a - b| two independent estimates of one quantity may show at ``level`` when
+    ``comparisons`` such differences are judged at once (Bonferroni: each at 1 - (1 - level) / m).
+
+    Each half-width is t(nu) x its standard error; the difference's standard error is their root sum
+    of squares and its degrees of freedom Welch-Satterthwaite's, nu = (s_a^2 + s_b^2)^2 / (s_a^4 /
+    nu_a + s_b^4 / nu_b), so the bound is t_nu(1 - (1 - level) / 2m) sqrt(s_a^2 + s_b^2) (Welch 1947).
+    Normal quantiles there would under-cover for intervals from few pass groups: a jackknife over 8
+    groups has 7 degrees of freedom, and t_7 at the 0.25 % tail is 4.03 against the normal's 3.02.
+    """
+    from scipy import stats
+
+    q = 0.5 * (1.0 + float(level))
+    se = []
+    for iv in (a, b):
+        nu = iv.degrees_of_freedom
+        se.append((iv.half_width / t_quantile(nu, level) if iv.half_width > 0 else 0.0, nu))
+    var = sum(s * s for s, _ in se)
+    if var == 0.0:
+        return 0.0
+    if not np.isfinite(var):
+        return math.inf
+    nu = var ** 2 / sum(s ** 4 / n for s, n in se if s > 0 and np.isfinite(n)) if any(
+        s > 0 and np.isfinite(n) for s, n in se) else math.inf
+    p = 1.0 - (1.0 - q) / max(int(comparisons), 1)
+    t = float(stats.norm.ppf(p) if not np.isfinite(nu) else stats.t.ppf(p, nu))
+    return t * math.sqrt(var)
 
 
 def from_passes(values: Sequence[float], weights: Sequence[float] | None = None, *,
@@ -182,7 +228,7 @@ def from_passes(values: Sequence[float], weights: Sequence[float] | None = None,
         return Interval(mean, math.inf, K, method or "one pass", level, spp)
     var = float(np.sum(w * (x - mean) ** 2) / ((K - 1) * np.sum(w)))
     return Interval(mean, t_quantile(K - 1, level) * math.sqrt(var), K,
-                    method or f"batch means over {K} passes", level, spp)
+                    method or f"batch means over {K} passes", level, spp, K - 1)
 
 
 def jackknife(full: float, leave_out: Sequence[float], n_passes: int | None = None, *,
@@ -200,7 +246,7 @@ def jackknife(full: float, leave_out: Sequence[float], n_passes: int | None = No
         return Interval(float(full), math.inf, n, method or "jackknife (too few groups)", level, spp)
     var = (G - 1) / G * float(np.sum((th - th.mean()) ** 2))
     return Interval(float(full), t_quantile(G - 1, level) * math.sqrt(var), n,
-                    method or f"jackknife over {G} pass groups", level, spp)
+                    method or f"jackknife over {G} pass groups", level, spp, G - 1)
 
 
 def pass_groups(n_passes: int, groups: int | None = None) -> list[np.ndarray]:

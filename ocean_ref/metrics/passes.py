@@ -199,4 +199,4 @@ def tiled_jackknife(map_fn, full: float, test_passes, test, ref_passes, counts, 
     if np.any(w != 1.0):
         method += f" ({TOP_TILES} noisiest and {DRAWN_TILES} drawn of {int(round(w.sum()))} tiles)"
     return I.Interval(float(full), I.t_quantile(G - 1) * float(np.sqrt(var)), K, method,
-                      spp=int(N))
+                      spp=int(N), dof=G - 1)
