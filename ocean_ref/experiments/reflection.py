@@ -41,6 +41,7 @@ experiment.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,9 +155,13 @@ def run(r: Renders) -> ExperimentResult:
         memo["scene"] = PhysicalScene(r.twin.mi, base_frame).scene  # the geometry of both renders (no fog)
     samples = memo["samples"]
     seed = int(sc.reference.seed)
+    t0 = time.perf_counter()
     while len(samples) < len(single.pass_counts):
         rng = np.random.default_rng([pass_seed(seed, len(samples)), FOOTPRINT_STREAM])
         samples.append(footprint_samples(r.twin.mi, memo["scene"], memo["frame"], SUBSAMPLES_PER_PASS, rng))
+    # the footprint rays are traced by the twin, pass by pass: their time is the renders' (so the
+    # convergence loop's seconds per pass include them: 0.43 s a pass at 640x360, twice the renders')
+    r.timings.reference += time.perf_counter() - t0
     samples = samples[:len(single.pass_counts)]
     test_passes = tuple(np.asarray(np.asarray(m, np.float64) + s_.correction, np.float32)
                         for m, s_ in zip(single.pass_means, samples, strict=True))
