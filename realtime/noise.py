@@ -246,11 +246,16 @@ class SlicePoints:
 
     def __init__(self, x, y, dtype=np.float32):
         self.dtype = np.dtype(dtype)
-        xy = np.stack(np.broadcast_arrays(np.asarray(x, self.dtype), np.asarray(y, self.dtype)))
+        # the split into cell and fraction in the inputs' own precision (float64 coordinates far from
+        # the origin keep their sub-cell position), the fraction then in ``dtype``: for inputs of that
+        # dtype the same numbers as splitting in it (x - floor(x) is exact)
+        x, y = np.asarray(x), np.asarray(y)
+        work = np.result_type(x.dtype, y.dtype, self.dtype) if x.dtype.kind == y.dtype.kind == "f" else self.dtype
+        xy = np.stack(np.broadcast_arrays(x.astype(work, copy=False), y.astype(work, copy=False)))
         self.shape = xy.shape[1:]
         xy = xy.reshape(2, -1)
         cell = np.floor(xy)
-        self.f = xy - cell  # (fx, fy)
+        self.f = (xy - cell).astype(self.dtype, copy=False)  # (fx, fy)
         with np.errstate(invalid="ignore"):  # NaN inputs: any cell, the NaN fraction propagates
             ci = cell.astype(np.int32)
         ci &= 255

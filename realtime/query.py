@@ -33,8 +33,11 @@ the residual is a float32 sum of terms up to H), ``max(1e-7 m, 16 eps |x|)`` for
 The float32 error of the answers is stated in :mod:`realtime.query_kernels` (``(4 + n) eps32 sum a`` for
 n waves) and tested against the reference path (``tests/test_query.py``).
 
-**Reference path** (``exact=True``, :func:`invert`; also every strategy without a kernel: flat water,
-Perlin noise): the strategy's own ``surface`` evaluated in float64 (:func:`precise`: the same waves;
+**Height fields without a wave set** (flat water, Perlin noise): no inversion; the fast path is
+:func:`realtime.query_kernels.height_field`, their surface at the points in their own dtype (as the
+mesh), Perlin's octave cells split in float64 so that far points keep their sub-cell position.
+
+**Reference path** (``exact=True``, :func:`invert`): the strategy's own ``surface`` evaluated in float64 (:func:`precise`: the same waves;
 for GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates), one fixed-point step
 (:data:`FIXED_POINT_STEPS`) then damped Newton, to ``tol = max(1e-7 m, 16 eps |x|)``.
 
@@ -231,8 +234,8 @@ def velocity(strategy, x0, z0, t: float) -> np.ndarray:
 
 def kernel(strategy, t: float, *, with_velocity: bool = True):
     """The fast evaluator (:mod:`realtime.query_kernels`) of ``strategy`` at ``t``, or None for the
-    strategies without one (flat water, Perlin noise: height fields, one evaluation of the exact
-    path). Sum-of-waves strategies (their current :meth:`wave_set`; GerstnerPerlin's exact Gerstner
+    strategies without one (flat water, Perlin noise: height fields, answered by
+    :func:`realtime.query_kernels.height_field`). Sum-of-waves strategies (their current :meth:`wave_set`; GerstnerPerlin's exact Gerstner
     sum) and the spectral ocean (its own grids of time t)."""
     from .query_kernels import SpectrumKernel, WaveSumKernel
 
@@ -294,8 +297,9 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     strict : raise :class:`QueryError` when some point does not converge.
     exact : False (default): the strategy's fast kernel (:func:`kernel`; float32 waves with
         float64 phases, the spectrum's own FFT grids); True: the float64 reference path (the
-        float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Strategies
-        without a kernel (flat, Perlin) always take the exact path.
+        float64 twin :func:`precise` evaluated by :func:`invert`; ~10-30x slower). Flat water and
+        Perlin noise (height fields) take :func:`realtime.query_kernels.height_field` (their own
+        dtype, as the mesh; no inversion), or the float64 twin with ``exact``.
     workers : threads: numpy, over the blocks of :data:`CHUNK` points (default :data:`WORKERS`);
         drjit, the size of Dr.Jit's thread pool for this call (default: the pool as it is, one
         thread per core unless set otherwise; the pool is global, so it is set and restored).
@@ -318,7 +322,18 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
     if workers is not None and not int(workers) >= 1:
         raise QueryError(f"workers must be >= 1; got {workers}")
     kern = None if exact else kernel(strategy, t, with_velocity=with_velocity)
-    if kern is None:
+    field = None
+    if kern is None and not exact:  # flat water, Perlin noise: the surface above x is at x itself
+        from .query_kernels import height_field
+
+        x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
+        field = height_field(strategy, x, z, t)
+    if field is not None:
+        pos, n = field
+        x0, it = xz.copy(), 0
+        res, tol_pts = np.zeros(len(xz)), np.full(len(xz), TOL_FLOOR if tol is None else float(tol))
+        v = velocity(precise(strategy), x, z, t) if with_velocity else None
+    elif kern is None:
         strategy = precise(strategy)
         x0, pos, n, res, ok, it, tol_pts = invert(strategy, xz, t, tol=tol, max_iter=max_iter)
         v = velocity(strategy, x0[:, 0], x0[:, 1], t) if with_velocity else None
@@ -339,7 +354,7 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
                                                  WORKERS if workers is None else workers)
             x0 = xz + u.T.astype(np.float64)
             n = n / np.linalg.norm(n, axis=1, keepdims=True)
-        ok = res <= tol_pts
+    ok = res <= tol_pts
     if strict and not ok.all():
         bad = np.flatnonzero(~ok)
         within = f"{max_iter} iterations"

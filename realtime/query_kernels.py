@@ -298,3 +298,39 @@ class SpectrumKernel:
             v1, v2 = (self._gather(p, corners, False)[0] for p in self.vel)
             vel = np.stack([v1.imag, v1.real, v2.real], -1).astype(np.float64)
         return pos, nrm, vel
+
+
+def height_field(strategy, x, z, t: float):
+    """Positions and unit normals (N, 3) float64 of the height-field strategies without a wave set (flat
+    water, Perlin noise) at the query points themselves (their rest points: nothing moves sideways),
+    or None for any other strategy: the fast path of their queries.
+
+    Perlin noise is evaluated as the mesh evaluates it (the strategy's own dtype, float32 for a
+    Frame's), its octaves' coordinates ``x f`` formed in float64 and split into cell and fraction there
+    (:class:`realtime.noise.SlicePoints`), so far points keep their sub-cell position; the error is
+    then float32's in the noise arithmetic, a few ulp of each octave's amplitude.
+    """
+    from .noise import perlin3_slice
+
+    N = len(x)
+    pos = np.zeros((N, 3))
+    pos[:, 0], pos[:, 2] = x, z
+    nrm = np.zeros((N, 3))
+    if strategy.name == "flat":
+        nrm[:, 1] = 1.0
+        return pos, nrm
+    if strategy.name != "perlin":
+        return None
+    dt = np.dtype(strategy.dtype)
+    tau = float(t) * strategy.cfg.noise_speed
+    H, Hx, Hz = (np.zeros(N, dt) for _ in range(3))
+    for a, f in zip(strategy.amplitudes, strategy.frequencies, strict=True):
+        n, gx, gy = perlin3_slice(x * float(f), z * float(f), tau, dtype=dt, gradient=True)
+        H += dt.type(a) * n
+        af = dt.type(a * f)  # chain rule, as the strategy's heights()
+        Hx += af * gx
+        Hz += af * gy
+    pos[:, 1] = H
+    inv = 1.0 / np.sqrt(Hx.astype(np.float64) ** 2 + Hz.astype(np.float64) ** 2 + 1.0)
+    nrm[:, 0], nrm[:, 1], nrm[:, 2] = -Hx * inv, inv, -Hz * inv
+    return pos, nrm

@@ -367,3 +367,28 @@ def test_compiled_threads_agree_and_backend_choice():
     finally:
         QJ._STATE.clear()
         QJ._STATE.update(saved)
+
+
+@pytest.mark.parametrize("far", [0.0, 2.0e4])
+def test_height_fields_answer_from_their_own_surface_near_and_far(far):
+    """Flat water and Perlin noise need no inversion: the fast path evaluates their surface at the
+    points, Perlin in its own float32 with the octaves' cells split in float64, so it agrees with the
+    float64 twin to float32's rounding of the noise arithmetic, 20 km from the origin too (a float32
+    split there would be off by the cell fraction's ulp, ~1e-3 of a cell)."""
+    from realtime.query_kernels import height_field
+
+    xz = np.random.default_rng(5).uniform(-150, 150, (4000, 2)) + far
+    sc = scene("perlin")
+    s = make_strategy("perlin", sc.waves)  # float32, as an Ocean's
+    fast = query(s, xz, 2.5, with_velocity=False)
+    ref = query(s, xz, 2.5, with_velocity=False, exact=True)
+    amp = float(np.sum(np.abs(s.amplitudes)))
+    err = np.abs(fast.height - ref.height).max()
+    assert err <= 64 * np.finfo(np.float32).eps * amp, (err, amp)
+    assert err > 0.0  # float32 arithmetic: not the float64 path under another name
+    assert np.einsum("ij,ij->i", fast.normal, ref.normal).min() > 1 - 1e-6
+    np.testing.assert_array_equal(fast.position[:, [0, 2]], xz)
+    assert fast.converged.all() and fast.iterations == 0
+    flat = query(make_strategy("flat", None), xz, 2.5)
+    assert (flat.height == 0).all() and (flat.normal == [0.0, 1.0, 0.0]).all() and (flat.velocity == 0).all()
+    assert height_field(make_strategy("gerstner", scene("gerstner").waves), xz[:, 0], xz[:, 1], 0.0) is None

@@ -104,7 +104,8 @@ def _query_jobs():
     (:func:`realtime.query.backend_of`: the compiled ``drjit`` one where usable, and ``numpy``) on 1
     and on 2 threads (drjit: its pool's size; numpy: threads over the blocks), and the float64
     reference path (``exact=True``); the spectrum's queries at the time of its last FFT step (the
-    frame's grids, as a game asks during a frame) and at a new time (which costs that FFT step first)."""
+    frame's grids, as a game asks during a frame) and at a new time (which costs that FFT step first);
+    GerstnerPerlin, Perlin noise and flat water at the defaults."""
     from realtime.query import query
     from realtime.query_jit import available
 
@@ -133,6 +134,13 @@ def _query_jobs():
                      lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False, exact=True)))
         if name == "spectrum":
             jobs.append(("spectrum FFT step (fields at t)", lambda i, s=s: s.fields(30.0 + i * DT)))
+    # the other strategies at the defaults: GerstnerPerlin's exact Gerstner sum (a wave-sum kernel),
+    # flat water and Perlin noise (height fields: their own surface at the points, no inversion)
+    for name in ("gerstner_perlin", "perlin", "flat"):
+        s = make_strategy(name, w)
+        s.advance(10.0, DT)
+        jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (default)",
+                     lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False)))
     return jobs
 
 
