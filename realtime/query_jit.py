@@ -411,3 +411,63 @@ def compiled(kern, strategy, t: float):
     if isinstance(kern, SpectrumKernel):
         return JitSpectrum(kern, strategy, t)
     return None
+
+
+PERLIN_ROWS = 12  # rows of the plane's per-cell table (realtime.noise._slice_table)
+PERLIN_CELLS = 256 * 256
+
+
+def perlin_field(strategy, x, z, t: float, threads: int | None = None):
+    """Perlin noise's height field at the points, compiled: ``(H, H_x, H_z)`` float32 numpy arrays.
+
+    The numpy path's arithmetic (:class:`realtime.noise.SlicePoints` and its ``_block``, summed over
+    the octaves as :func:`realtime.query_kernels.height_field` does) in one kernel: per octave the
+    coordinates ``x f`` in float64, split there into cell and fraction, the fraction in float32; the 12
+    per-cell values of the plane's table (the z-folded corner functions at ``t``) gathered, the quintic
+    fade and its derivative, the two lerps and their gradient. The octaves' amplitudes and frequencies
+    are kernel inputs (no recompilation per scene), the table a Dr.Jit copy cached for the time.
+    """
+    import drjit as dr
+    from drjit import llvm
+
+    from .noise import _slice_table
+
+    dt = np.dtype(strategy.dtype)
+    if dt != np.float32:
+        raise ValueError("the compiled Perlin field is float32 (the mesh's dtype)")
+    tau = float(t) * float(strategy.cfg.noise_speed)
+    cache = getattr(strategy, "_query_jit_perlin", None)
+    if cache is None or cache[0] != tau:
+        table = _slice_table(tau, dt.str)  # (12, 65536), rows of one corner function each
+        cache = strategy._query_jit_perlin = (tau, llvm.Float(_aligned(table.reshape(-1))))
+    table = cache[1]
+    with thread_pool(threads):
+        X0, Z0 = llvm.Float64(_aligned(np.asarray(x, np.float64), INPUT_ALIGN)), \
+            llvm.Float64(_aligned(np.asarray(z, np.float64), INPUT_ALIGN))
+        F = llvm.Float
+        H, Hx, Hz = dr.zeros(F, len(x)), dr.zeros(F, len(x)), dr.zeros(F, len(x))
+        cells = dr.opaque(llvm.UInt32, PERLIN_CELLS)
+        for a, f in zip(strategy.amplitudes, strategy.frequencies, strict=True):
+            fo = dr.opaque(llvm.Float64, float(f))
+            X, Z = X0 * fo, Z0 * fo
+            cx, cz = dr.floor(X), dr.floor(Z)
+            fx, fy = F(X - cx), F(Z - cz)  # the fraction, formed in float64 (exact), then float32
+            idx = llvm.UInt32((llvm.Int32(cx) & 255) * 256 + (llvm.Int32(cz) & 255))
+            Tr = [dr.gather(F, table, idx + cells * r) for r in range(PERLIN_ROWS)]
+            u = fx * fx * fx * (fx * (fx * 6 - 15) + 10)  # fade (realtime.noise.fade)
+            v = fy * fy * fy * (fy * (fy * 6 - 15) + 10)
+            tx, ty = fx * (fx - 1), fy * (fy - 1)
+            dux, duy = 30 * tx * tx, 30 * ty * ty  # fade'
+            d0 = [Tr[0 + k] * fx + Tr[2 + k] * fy + Tr[4 + k] for k in (0, 1)]  # dx = 0 corners
+            dd = [Tr[6 + k] * fx + Tr[8 + k] * fy + Tr[10 + k] for k in (0, 1)]  # their x-differences
+            lo, hi = d0[0] + u * dd[0], d0[1] + u * dd[1]  # x-lerp at dy = 0 and dy = 1
+            ba = hi - lo
+            n = lo + v * ba  # y-lerp
+            g0, g1 = Tr[0] + u * Tr[6] + dux * dd[0], Tr[1] + u * Tr[7] + dux * dd[1]
+            h0, h1 = Tr[2] + u * Tr[8], Tr[3] + u * Tr[9]
+            gx = g0 + v * (g1 - g0)
+            gy = h0 + v * (h1 - h0) + duy * ba
+            ao, afo = dr.opaque(F, float(np.float32(a))), dr.opaque(F, float(np.float32(a * f)))
+            H, Hx, Hz = H + ao * n, Hx + afo * gx, Hz + afo * gy
+        dr.eval(H, Hx, Hz)
+        return np.array(H), np.array(Hx), np.array(Hz)

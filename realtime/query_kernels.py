@@ -300,7 +300,10 @@ class SpectrumKernel:
         return pos, nrm, vel
 
 
-def height_field(strategy, x, z, t: float):
+HEIGHT_FIELD_SPLIT = 32768  # points from which Perlin noise is evaluated in one part per thread
+
+
+def height_field(strategy, x, z, t: float, workers: int = 2, *, jit: bool = False, threads=None):
     """Positions and unit normals (N, 3) float64 of the height-field strategies without a wave set (flat
     water, Perlin noise) at the query points themselves (their rest points: nothing moves sideways),
     or None for any other strategy: the fast path of their queries.
@@ -308,7 +311,11 @@ def height_field(strategy, x, z, t: float):
     Perlin noise is evaluated as the mesh evaluates it (the strategy's own dtype, float32 for a
     Frame's), its octaves' coordinates ``x f`` formed in float64 and split into cell and fraction there
     (:class:`realtime.noise.SlicePoints`), so far points keep their sub-cell position; the error is
-    then float32's in the noise arithmetic, a few ulp of each octave's amplitude.
+    then float32's in the noise arithmetic, a few ulp of each octave's amplitude. From
+    :data:`HEIGHT_FIELD_SPLIT` points on, the points go in ``workers`` parts to as many threads
+    (the same numbers: each point's sum is formed alone). ``jit``: Perlin noise by the compiled
+    kernel (:func:`realtime.query_jit.perlin_field`, the same arithmetic, on Dr.Jit's pool of
+    ``threads``).
     """
     from .noise import perlin3_slice
 
@@ -322,14 +329,38 @@ def height_field(strategy, x, z, t: float):
     if strategy.name != "perlin":
         return None
     dt = np.dtype(strategy.dtype)
+    if jit and dt == np.float32 and N:
+        from .query_jit import perlin_field
+
+        H, Hx, Hz = perlin_field(strategy, x, z, t, threads)
+        return _height_field_answer(pos, nrm, H, Hx, Hz)
     tau = float(t) * strategy.cfg.noise_speed
     H, Hx, Hz = (np.zeros(N, dt) for _ in range(3))
-    for a, f in zip(strategy.amplitudes, strategy.frequencies, strict=True):
-        n, gx, gy = perlin3_slice(x * float(f), z * float(f), tau, dtype=dt, gradient=True)
-        H += dt.type(a) * n
-        af = dt.type(a * f)  # chain rule, as the strategy's heights()
-        Hx += af * gx
-        Hz += af * gy
+
+    def octaves(sl):  # the octave sum over the points sl (numpy releases the GIL in its loops)
+        for a, f in zip(strategy.amplitudes, strategy.frequencies, strict=True):
+            n, gx, gy = perlin3_slice(x[sl] * float(f), z[sl] * float(f), tau, dtype=dt, gradient=True)
+            H[sl] += dt.type(a) * n
+            af = dt.type(a * f)  # chain rule, as the strategy's heights()
+            Hx[sl] += af * gx
+            Hz[sl] += af * gy
+
+    if workers > 1 and N >= HEIGHT_FIELD_SPLIT:
+        from .noise import _slice_table
+        from .query import _pool
+
+        _slice_table(tau, dt.str)  # the plane's table built here, once: the threads only read it
+
+        cut = np.linspace(0, N, workers + 1).astype(int)
+        list(_pool(workers).map(octaves, [slice(a, b) for a, b in zip(cut[:-1], cut[1:], strict=True)]))
+    else:
+        octaves(slice(0, N))
+    return _height_field_answer(pos, nrm, H, Hx, Hz)
+
+
+def _height_field_answer(pos, nrm, H, Hx, Hz):
+    """Positions and unit normals from the heights and their slopes (N = T x B, T = (0, H_z, 1),
+    B = (1, H_x, 0))."""
     pos[:, 1] = H
     inv = 1.0 / np.sqrt(Hx.astype(np.float64) ** 2 + Hz.astype(np.float64) ** 2 + 1.0)
     nrm[:, 0], nrm[:, 1], nrm[:, 2] = -Hx * inv, inv, -Hz * inv

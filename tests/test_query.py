@@ -369,8 +369,9 @@ def test_compiled_threads_agree_and_backend_choice():
         QJ._STATE.update(saved)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("far", [0.0, 2.0e4])
-def test_height_fields_answer_from_their_own_surface_near_and_far(far):
+def test_height_fields_answer_from_their_own_surface_near_and_far(far, backend):
     """Flat water and Perlin noise need no inversion: the fast path evaluates their surface at the
     points, Perlin in its own float32 with the octaves' cells split in float64, so it agrees with the
     float64 twin to float32's rounding of the noise arithmetic, 20 km from the origin too (a float32
@@ -380,8 +381,12 @@ def test_height_fields_answer_from_their_own_surface_near_and_far(far):
     xz = np.random.default_rng(5).uniform(-150, 150, (4000, 2)) + far
     sc = scene("perlin")
     s = make_strategy("perlin", sc.waves)  # float32, as an Ocean's
-    fast = query(s, xz, 2.5, with_velocity=False)
+    fast = query(s, xz, 2.5, with_velocity=False, backend=backend)
     ref = query(s, xz, 2.5, with_velocity=False, exact=True)
+    if backend == "drjit":  # the compiled kernel does the numpy path's arithmetic (equal here, bit for bit;
+        # a few ulp of the amplitude where a compiler contracts a multiply-add)
+        np.testing.assert_allclose(fast.height, query(s, xz, 2.5, with_velocity=False, backend="numpy").height,
+                                   rtol=0, atol=4 * np.finfo(np.float32).eps * float(np.sum(np.abs(s.amplitudes))))
     amp = float(np.sum(np.abs(s.amplitudes)))
     err = np.abs(fast.height - ref.height).max()
     assert err <= 64 * np.finfo(np.float32).eps * amp, (err, amp)

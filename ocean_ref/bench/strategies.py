@@ -141,6 +141,9 @@ def _query_jobs():
         s.advance(10.0, DT)
         jobs.append((f"query {QUERY_POINTS:.0e} points: {name} (default)",
                      lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False)))
+        if name == "perlin":
+            jobs.append((f"query {QUERY_POINTS:.0e} points: {name} numpy (2 threads)",
+                         lambda i, s=s: query(s, xz, 10.0 + i * DT, with_velocity=False, backend="numpy")))
     return jobs
 
 
