@@ -137,8 +137,7 @@ def test_convergence_gives_passes_to_the_widest_interval(tmp_path):
     for n in ("fog", "specular"):
         iv = res.metrics["experiments"][n]["intervals"]["rmse_unbiased"]
         assert conv["passes"][n] >= 8 and iv["n_passes"] == conv["passes"][n]
-        need = conv["passes"][n] * (iv["relative"] / 0.06) ** 2  # 1/sqrt(passes): beyond reach, none spent
-        assert iv["relative"] <= 0.06 or conv["passes"][n] >= 128 or need > 128
+        assert iv["relative"] <= 0.06 or conv["passes"][n] >= 128
     assert max(conv["passes"].values()) > 8  # something needed more passes at 8 spp
     loose = run_compare(DEFAULT_SCENE, out_dir=tmp_path / "b", spp=8, size=SMALL, experiments="fog",
                         progress=False, write_report=False, target=0.99, budget_s=600,
@@ -150,30 +149,31 @@ def test_convergence_gives_passes_to_the_widest_interval(tmp_path):
 
 
 def test_convergence_spends_no_passes_out_of_reach():
-    """An experiment whose estimated passes to the target exceed MAX_PASSES (a rare huge sample widens
-    its interval that much) or the budget left gets none: the others get the budget, and it stays
-    unresolved; one within reach gets what it needs."""
+    """An experiment whose passes to the target (up to MAX_PASSES) cost more than the budget left, at
+    its measured seconds per pass, gets none (a rare huge sample widens an interval that much): the
+    others get the budget, and it stays unresolved. One within reach gets what it needs; one whose
+    estimate is past MAX_PASSES but cheap still gets its doubling."""
+    import time
     from types import SimpleNamespace
 
     from ocean_ref.experiments.measure import MAX_PASSES, Convergence, _converge
 
     said, runs = [], []
-    errors = {"heavy": I.Interval(0.08, 0.08, 16, "j", dof=15),  # +-100 %: ~6400 passes for 5 %
+    errors = {"heavy": I.Interval(0.08, 0.08, 16, "j", dof=15),  # +-100 %: ~6400 passes; 56 s to 128
+              "cheap": I.Interval(0.08, 0.08, 16, "j", dof=15),  # the same at 0.01 s a pass: 1.1 s
               "slow": I.Interval(1.0, 0.08, 16, "j", dof=15),  # 8 %: ~41 passes, 40 s at 1.6 s a pass
               "deep": I.Interval(1.0, 0.065, 16, "j", dof=15)}  # 6.5 %: 28 passes, 7.2 s at 0.6 s
     results = {n: SimpleNamespace(headline=SimpleNamespace(passes=True)) for n in errors}
-    rate = {"heavy": 0.2, "slow": 1.6, "deep": 0.6}
+    rate = {"heavy": 0.5, "cheap": 0.01, "slow": 1.6, "deep": 0.6}
 
     def run(name, passes):
         runs.append((name, passes))
         errors[name] = I.Interval(errors[name].value, 0.04 * errors[name].value, passes, "j", dof=passes - 1)
         conv.passes[name] = passes
 
-    import time
     conv = Convergence(0.05, 30.0, {n: 16 for n in errors})
-    renders = SimpleNamespace(say=said.append)
-    _converge(renders, run, results, errors, rate, conv, time.perf_counter())
-    assert runs == [("deep", 28)]  # heavy: beyond MAX_PASSES; slow: 40 s more than the 30 s budget
-    assert 6400 > MAX_PASSES and conv.stopped in ("budget", "max passes")
-    assert any("heavy stays at 16 passes" in m and f"more than the {MAX_PASSES} passes" in m for m in said)
+    _converge(SimpleNamespace(say=said.append), run, results, errors, rate, conv, time.perf_counter())
+    assert runs == [("cheap", 32), ("deep", 28)]  # heavy: 56 s, slow: 40 s, more than the 30 s left
+    assert 6400 > MAX_PASSES and conv.stopped == "budget"
+    assert any("heavy stays at 16 passes" in m and "to 128" in m and "of the budget left" in m for m in said)
     assert any("slow stays at 16 passes" in m and "of the budget left" in m for m in said)

@@ -258,9 +258,10 @@ class Convergence:
 def _converge(renders: Renders, run, results, errors, rate, conv: Convergence, start: float) -> None:
     """Passes to the path-traced experiment with the widest relative interval until every one is within
     the target, the budget is spent, or an experiment reaches :data:`MAX_PASSES`. The passes an
-    experiment needs are estimated as the half-width falls, 1/sqrt(passes); one whose estimate is
-    beyond :data:`MAX_PASSES` or beyond the budget left (at its measured seconds per pass) gets none
-    (it stays unresolved, and says what it needs), so the budget goes where it can resolve."""
+    experiment needs are estimated as the half-width falls, 1/sqrt(passes); one for which the passes
+    it needs (up to :data:`MAX_PASSES`) cost more than the budget left, at its measured seconds per
+    pass, gets none (it stays unresolved, and says what it needs), so the budget goes where it can
+    resolve."""
     clock = time.perf_counter
     target, budget = conv.target, conv.budget_s
     given_up: set[str] = set()
@@ -275,19 +276,18 @@ def _converge(renders: Renders, run, results, errors, rate, conv: Convergence, s
         have = conv.passes[name]
         need = errors[name].passes_to_resolve(target) or 2 * have
         per = rate.get(name, 0.0)
-        # passes that cannot resolve it are not spent (the budget goes to the others): an estimate
-        # past MAX_PASSES, or past the budget left at the measured rate (a rare huge sample, e.g. a
-        # path that finds the sun through two mirror bounces, widens an interval that much)
-        out_of_reach = None
-        if need > MAX_PASSES:
-            out_of_reach = "max passes", f"more than the {MAX_PASSES} passes allowed"
-        elif per > 0 and np.isfinite(left) and (need - have) * per > left:
-            out_of_reach = "budget", f"~{(need - have) * per:.0f} s more, with {max(left, 0):.0f} s of the budget left"
-        if out_of_reach is not None:
+        # passes that cannot resolve it within the budget are not spent (the budget goes to the
+        # others): the passes it needs, up to MAX_PASSES, at its measured seconds per pass, beyond the
+        # budget left. (A rare huge sample, e.g. a path that finds the sun through two mirror
+        # bounces, widens an interval that far; its weight then falls as 1 / passes, faster than the
+        # 1 / sqrt(passes) of the estimate, so an affordable doubling is still tried.)
+        reach = min(need, MAX_PASSES)
+        if per > 0 and np.isfinite(left) and reach > have and (reach - have) * per > left:
             given_up.add(name)
-            conv.stopped = out_of_reach[0]
+            conv.stopped = "budget"
             renders.say(f"converge: {name} stays at {have} passes (±{100 * errors[name].relative:.1f} %): "
-                        f"±{100 * target:g} % needs ~{need} passes, {out_of_reach[1]}")
+                        f"±{100 * target:g} % needs ~{need} passes, ~{(reach - have) * per:.0f} s more to "
+                        f"{reach}, with {max(left, 0):.0f} s of the budget left")
             continue
         want = min(need, 2 * have, MAX_PASSES)
         if per > 0 and np.isfinite(left):
