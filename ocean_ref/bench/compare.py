@@ -34,7 +34,14 @@ what the samplers buy.
    on the sun-lit smooth base plus Phong (before) or on the sunless base plus the real-time sun
    (after).
 
-Run: ``ocean-ref bench compare`` (or ``python -m ocean_ref.bench.compare [--quick] [--spp N]``).
+4. **Calibration of the intervals over seeds**: fog and specular at 160x90, 16 spp, at
+   :data:`CALIBRATION_SEEDS` seeds (``--quick``: 8): per headline, the seed-to-seed standard
+   deviation of its value divided by the root mean square of the standard errors its intervals state
+   (half-width / t). Calibrated intervals give 1; with K seeds the ratio's own 95 % range is
+   sqrt(chi2(K - 1) / (K - 1)) at its 2.5 and 97.5 % points, printed with it.
+
+Run: ``ocean-ref bench compare`` (or ``python -m ocean_ref.bench.compare [--quick] [--spp N]
+[--no-samplers] [--no-calibration]``).
 """
 
 from __future__ import annotations
@@ -53,6 +60,10 @@ SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler
 NOISY = ("deep", "fog", "specular")
 SEEDS = (0, 1000003)  # the second compare's seed is far from the first (and shares no pass with it)
 HEADLINES = ("rmse_unbiased", "mae", "ciede2000_mean", "hdr_flip")
+CALIBRATION_SEEDS = 16  # seeds of the interval calibration (from CALIBRATION_SEED0 on; --quick: 8)
+CALIBRATION_SEED0 = 100
+CALIBRATION_SIZE = (160, 90)
+CALIBRATION_EXPERIMENTS = ("fog", "specular")
 
 
 def agreement(a: dict, b: dict) -> list[dict]:
@@ -189,7 +200,46 @@ def pairings(quick: bool = False) -> list[dict]:
     return rows
 
 
-def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True) -> dict:
+def calibration(quick: bool = False) -> list[dict]:
+    """Seed-to-seed spread of each headline against the standard errors its intervals state (module
+    doc, section 4)."""
+    from scipy import stats
+
+    from ..experiments import run_compare
+    from ..metrics.intervals import Interval, t_quantile
+
+    n = 8 if quick else CALIBRATION_SEEDS
+    got = {e: {k: ([], []) for k in HEADLINES} for e in CALIBRATION_EXPERIMENTS}
+    with tempfile.TemporaryDirectory(prefix="ocean-ref-bench-calibration-") as tmp:
+        for i, seed in enumerate(range(CALIBRATION_SEED0, CALIBRATION_SEED0 + n)):
+            res = run_compare(SCENE, out_dir=Path(tmp) / str(i), spp=16, size=CALIBRATION_SIZE,
+                              experiments=",".join(CALIBRATION_EXPERIMENTS), progress=False,
+                              write_report=False, overrides=[f"reference.seed={seed}"])
+            for e in CALIBRATION_EXPERIMENTS:
+                for k in HEADLINES:
+                    iv = Interval.from_dict(res.metrics["experiments"][e]["intervals"][k])
+                    got[e][k][0].append(iv.value)
+                    got[e][k][1].append(iv.half_width / t_quantile(iv.degrees_of_freedom))
+    lo, hi = (float(np.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1))) for q in (0.025, 0.975))
+    rows = []
+    print(f"\ninterval calibration ({CALIBRATION_SIZE[0]}x{CALIBRATION_SIZE[1]}, 16 spp, seeds "
+          f"{CALIBRATION_SEED0}..{CALIBRATION_SEED0 + n - 1}): seed SD / rms stated SE (1 when calibrated; "
+          f"95 % range for {n} seeds {lo:.2f}..{hi:.2f})")
+    print(f"{'experiment':<10} {'metric':<15} {'seed SD':>10} {'stated SE':>10} {'ratio':>7}")
+    for e in CALIBRATION_EXPERIMENTS:
+        for k in HEADLINES:
+            v, se = (np.asarray(x, np.float64) for x in got[e][k])
+            sd, rms = float(np.std(v, ddof=1)), float(np.sqrt(np.mean(se ** 2)))
+            ratio = sd / rms if rms > 0 else float("inf")
+            flag = "" if lo <= ratio <= hi else ("  (too narrow)" if ratio > hi else "  (conservative)")
+            rows.append({"experiment": e, "metric": k, "seed_sd": sd, "stated_se": rms, "ratio": ratio,
+                         "range": [lo, hi], "seeds": n})
+            print(f"{e:<10} {k:<15} {sd:10.3g} {rms:10.3g} {ratio:7.2f}" + flag)
+    return rows
+
+
+def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True,
+         with_calibration: bool = True) -> dict:
     from ..experiments import run_compare
     from ..experiments.compare import DEFAULT_BUDGET_S, DEFAULT_TARGET, default_spp
 
@@ -266,10 +316,13 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
     out["pairings"] = pairings(quick)
     if with_samplers:
         out["samplers"] = samplers(quick)
+    if with_calibration:
+        out["calibration"] = calibration(quick)
     return out
 
 
 if __name__ == "__main__":
     args = sys.argv[1:]
     n = int(args[args.index("--spp") + 1]) if "--spp" in args else None
-    main(quick="--quick" in args, spp=n, with_samplers="--no-samplers" not in args)
+    main(quick="--quick" in args, spp=n, with_samplers="--no-samplers" not in args,
+         with_calibration="--no-calibration" not in args)
