@@ -159,5 +159,3 @@ def test_allowed_difference_known_answers_and_coverage():
             ivs.append([I.from_passes(row, method="batch means") for row in x])
         misses += any(abs(p.value - q.value) > I.allowed_difference(p, q, m) for p, q in zip(*ivs, strict=True))
     assert misses / trials <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / trials)  # the family-wise level
-    # the normal quantile in place of t would not hold it at these dof
-    assert stats.norm.ppf(1 - 0.025 / m) < stats.t.ppf(1 - 0.025 / m, 14)

@@ -206,7 +206,7 @@ def calibration(quick: bool = False) -> list[dict]:
     from scipy import stats
 
     from ..experiments import run_compare
-    from ..metrics.intervals import Interval, t_quantile
+    from ..metrics.intervals import Interval
 
     n = 8 if quick else CALIBRATION_SEEDS
     got = {e: {k: ([], []) for k in HEADLINES} for e in CALIBRATION_EXPERIMENTS}
@@ -219,7 +219,7 @@ def calibration(quick: bool = False) -> list[dict]:
                 for k in HEADLINES:
                     iv = Interval.from_dict(res.metrics["experiments"][e]["intervals"][k])
                     got[e][k][0].append(iv.value)
-                    got[e][k][1].append(iv.half_width / t_quantile(iv.degrees_of_freedom))
+                    got[e][k][1].append(iv.standard_error)
     lo, hi = (float(np.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1))) for q in (0.025, 0.975))
     rows = []
     print(f"\ninterval calibration ({CALIBRATION_SIZE[0]}x{CALIBRATION_SIZE[1]}, 16 spp, seeds "

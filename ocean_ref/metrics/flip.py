@@ -11,6 +11,9 @@ References
 ----------
 .. [1] Andersson, P., Nilsson, J., Shirley, P., Akenine-Moeller, T. (2021). Visualizing Errors in
    Rendered High Dynamic Range Images. Eurographics Short Papers.
+.. [2] Andersson, P., Nilsson, J., Akenine-Moeller, T., Oskarsson, M., Astrom, K., Fairchild, M. D.
+   (2020). FLIP: A Difference Evaluator for Alternating Images. Proc. ACM Comput. Graph. Interact.
+   Tech. 3(2) (HPG).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ FLIP_LUMINANCE_FLOOR = 2.0 ** -20  # 8x FLIP's own floor: the guard acts before 
 FLIP_MAX_STOPS = 32.0
 FLIP_EXPOSURE_LIMIT = 128.0  # |start|, |stop| of a range given by hand (stops)
 REC709_Y = (0.2126, 0.7152, 0.0722)
-# FLIP's filters [1]_ (flip-evaluator's FLIP.h): the spatial (CSF) filter's radius is ceil(3 sqrt(b_max /
+# FLIP's filters ([2]_, Sec. 3, as flip-evaluator implements them): the spatial (CSF) filter's radius is ceil(3 sqrt(b_max /
 # (2 pi^2)) ppd) pixels with b_max the largest scale parameter of its Gaussians (0.04 deg^2), the
 # feature (edge, point) filter's ceil(3 sigma), sigma = 0.5 g_w ppd, g_w = 0.082 deg; both clamp to the
 # edge. A pixel's HDR-FLIP therefore depends on the pixels within the larger radius (10 at 67 ppd), and
@@ -95,18 +98,17 @@ def exposure_range(ref: np.ndarray, ppd: float = FLIP_PPD) -> dict:
     r = _prepare(ref)
     if r.ndim != 3:
         raise MetricError(f"HDR-FLIP's exposure range needs one image (H, W, 3), got shape {r.shape}")
-    guarded, note = automatic_exposure(r)
-    if guarded is not None:
-        _, params = hdr_flip_map(r[:1, :1], r[:1, :1], guarded, ppd)  # FLIP's step count for that range
-        params["note"] = note
-        return params
-    import flip_evaluator
+    exposure, note = automatic_exposure(r)
+    if exposure is None:  # FLIP's own range: one exposure step of it
+        import flip_evaluator
 
-    _, _, used = flip_evaluator.evaluate(r, r, "HDR", applyMagma=False,
-                                         parameters={"ppd": float(ppd), "tonemapper": FLIP_TONEMAPPER,
-                                                     "numExposures": 1})
-    start, stop = float(used["startExposure"]), float(used["stopExposure"])
-    _, params = hdr_flip_map(r[:1, :1], r[:1, :1], (start, stop), ppd)  # FLIP's own step count for it
+        _, _, used = flip_evaluator.evaluate(r, r, "HDR", applyMagma=False,
+                                             parameters={"ppd": float(ppd), "tonemapper": FLIP_TONEMAPPER,
+                                                         "numExposures": 1})
+        exposure = (float(used["startExposure"]), float(used["stopExposure"]))
+    _, params = hdr_flip_map(r[:1, :1], r[:1, :1], exposure, ppd)  # FLIP's step count for the range
+    if note:
+        params["note"] = note
     return params
 
 

@@ -94,8 +94,9 @@ class Interval:
             object.__setattr__(self, "dof", dof)
 
     @property
-    def degrees_of_freedom(self) -> float:
-        return float(self.dof)
+    def standard_error(self) -> float:
+        """half-width / t(dof): the standard error the interval states (0 exact, inf unresolvable)."""
+        return self.half_width / t_quantile(self.dof, self.level) if self.half_width > 0 else 0.0
 
     @property
     def lo(self) -> float:
@@ -152,7 +153,7 @@ class Interval:
         """JSON record: value, half_width, level, n_passes, method, relative, resolved, passes/spp to
         resolve at ``rel``."""
         r = self.relative
-        dof = self.degrees_of_freedom
+        dof = self.dof
         return {"value": self.value, "half_width": self.half_width, "level": self.level,
                 "n_passes": self.n_passes, "method": self.method, "dof": dof if np.isfinite(dof) else None,
                 "relative": r if np.isfinite(r) else None, "resolved": self.resolved(rel),
@@ -191,19 +192,13 @@ def allowed_difference(a: Interval, b: Interval, comparisons: int = 1, level: fl
     """
     from scipy import stats
 
-    q = 0.5 * (1.0 + float(level))
-    se = []
-    for iv in (a, b):
-        nu = iv.degrees_of_freedom
-        se.append((iv.half_width / t_quantile(nu, level) if iv.half_width > 0 else 0.0, nu))
+    se = [(iv.standard_error, iv.dof) for iv in (a, b)]
     var = sum(s * s for s, _ in se)
-    if var == 0.0:
-        return 0.0
-    if not np.isfinite(var):
-        return math.inf
-    nu = var ** 2 / sum(s ** 4 / n for s, n in se if s > 0 and np.isfinite(n)) if any(
-        s > 0 and np.isfinite(n) for s, n in se) else math.inf
-    p = 1.0 - (1.0 - q) / max(int(comparisons), 1)
+    if var == 0.0 or not np.isfinite(var):
+        return var  # two exact numbers must be equal; an unresolvable one allows anything
+    # Welch-Satterthwaite; a side of infinite dof (or none) adds nothing to the denominator
+    nu = var ** 2 / max(sum(s ** 4 / n for s, n in se if s > 0), 1e-300)
+    p = 1.0 - 0.5 * (1.0 - float(level)) / max(int(comparisons), 1)
     t = float(stats.norm.ppf(p) if not np.isfinite(nu) else stats.t.ppf(p, nu))
     return t * math.sqrt(var)
 
@@ -281,7 +276,16 @@ def combine(means: Sequence[np.ndarray] | np.ndarray, counts: Sequence[float], k
 
 def stack_passes(means: Sequence[np.ndarray], mask=None) -> np.ndarray:
     """(K, ...) float64 stack of the pass means (at the pixels ``mask`` only, when given: what the
-    statistic reads), for repeated :func:`combine` calls."""
+    statistic reads, (K, M, ...)), for repeated :func:`combine` calls. The pixels are selected by
+    flat index (the mask's nonzeros found once) before widening (float32 -> float64 is exact):
+    converting whole images first took 4x the time."""
     if mask is None:
         return np.stack([np.asarray(m) for m in means]).astype(np.float64)
-    return np.stack([np.asarray(m)[mask] for m in means]).astype(np.float64)
+    mask = np.asarray(mask, bool)
+    idx = np.flatnonzero(mask)
+
+    def pick(x):
+        x = np.asarray(x)
+        return np.take(x.reshape(-1, *x.shape[mask.ndim:]), idx, axis=0)
+
+    return np.stack([pick(m) for m in means]).astype(np.float64)

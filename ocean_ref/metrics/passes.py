@@ -53,18 +53,10 @@ TILE_SEED = 20240611  # seed of the tile draw (a fixed one: the same inputs give
 
 def _diffs(test_passes, test, ref_passes, mask) -> np.ndarray:
     """(K, M, C) per-pass differences over the selected pixels."""
-    # select (by flat index: the mask's nonzeros found once), then widen (float32 -> float64 is exact):
-    # converting whole images first took 4x the time
-    idx = np.flatnonzero(mask)
-
-    def pick(x):
-        x = np.asarray(x)
-        return np.take(x.reshape(-1, *x.shape[mask.ndim:]), idx, axis=0)
-
-    r = np.stack([pick(x) for x in ref_passes]).astype(np.float64)
-    if test_passes is None:
-        return pick(test).astype(np.float64)[None] - r
-    t = np.stack([pick(x) for x in test_passes]).astype(np.float64)
+    r = I.stack_passes(ref_passes, mask)
+    if test_passes is None:  # a deterministic test, the same against every pass
+        return I.stack_passes([test], mask) - r
+    t = I.stack_passes(test_passes, mask)
     t -= r
     return t
 
@@ -100,7 +92,8 @@ def error_intervals(test_passes, test, ref_passes, counts, mask) -> dict[str, I.
         den = (N - n1) ** 2 - (Q - n1 ** 2)
         # (S1 - a)^2 - (S2 - a^2) = (S1^2 - S2) - 2 S1 a + 2 a^2 with a = n_k d_k: one product per pass
         a = nd.reshape(K, -1)
-        num = float(np.mean(S1 ** 2 - S2)) - 2.0 * (a @ S1.ravel()) / S1.size + 2.0 * np.einsum("ij,ij->i", a, a) / S1.size
+        num = (float(np.mean(S1 ** 2 - S2))
+               + (2.0 * np.einsum("ij,ij->i", a, a) - 2.0 * (a @ S1.ravel())) / S1.size)
         loo_mse = [float(num[k] / den[k]) for k in range(K)]
         loo_mae = [float(np.mean(np.abs((S1 - nd[k]) / (N - n1[k])))) for k in range(K)]
     else:
