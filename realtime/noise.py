@@ -26,6 +26,7 @@ restored in docs/design.md §2.5.
 from __future__ import annotations
 
 import math
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -194,6 +195,7 @@ def _layer_step(Z: int, dtype_str: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 _LAST_TABLE: dict[str, tuple[float, np.ndarray]] = {}  # dtype -> (z, table in a reused buffer)
+_TABLE_LOCK = threading.Lock()  # threads asking for one plane get the same table, built once
 
 
 def _slice_table(z: float, dtype_str: str) -> np.ndarray:
@@ -207,9 +209,14 @@ def _slice_table(z: float, dtype_str: str) -> np.ndarray:
     The layer parts are cached per layer; a new fz only re-weights them, and an integer z
     (fz = 0, w = 0) is layer Z itself. The weighted table of the last z (all octaves of a frame
     share it) lives in one buffer per dtype that the next z overwrites (fresh multi-MB arrays every
-    frame cost page faults), so callers use it at once and do not keep it (nor call this from
-    several threads at a time).
+    frame cost page faults), so callers use it at once and do not keep it; threads may ask for one
+    plane at a time (the build is locked), not for different planes at once.
     """
+    with _TABLE_LOCK:
+        return _slice_table_locked(z, dtype_str)
+
+
+def _slice_table_locked(z: float, dtype_str: str) -> np.ndarray:
     Zf = math.floor(z)
     fz = z - Zf  # a Python float: scalars must not promote the float32 tables to float64
     Z = Zf & 255

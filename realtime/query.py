@@ -37,7 +37,8 @@ n waves) and tested against the reference path (``tests/test_query.py``).
 :func:`realtime.query_kernels.height_field`, their surface at the points in their own dtype (as the
 mesh), Perlin's octave cells split in float64 so that far points keep their sub-cell position; on
 the drjit backend Perlin's octave sum is one compiled kernel (:func:`realtime.query_jit.perlin_field`,
-the same arithmetic), on numpy :data:`HEIGHT_FIELD_WORKERS` threads.
+the same arithmetic), on numpy
+:data:`realtime.query_kernels.HEIGHT_FIELD_WORKERS` threads.
 
 **Reference path** (``exact=True``, :func:`invert`): the strategy's own ``surface`` evaluated in float64 (:func:`precise`: the same waves;
 for GerstnerPerlin the exact Gerstner sum its float32 shader twin approximates), one fixed-point step
@@ -81,7 +82,6 @@ BACKENDS = ("auto", "drjit", "numpy")  # query(backend=...): backend_of()
 AUTO_MIN_POINTS = 2000  # "auto" takes numpy for wave sums below this many points: the compiled call costs
 # ~0.5-0.9 ms however few (tracing); same-run crossovers at load 1.6: sines ~4000 points, Gerstner ~1000
 # (the spectrum's compiled path is faster at any count: 1.4 ms against 9.6 ms at 4 points)
-HEIGHT_FIELD_WORKERS = 2  # threads of the numpy Perlin height field's octave sums (query_kernels.height_field)
 WORKERS = 1  # threads over the numpy kernels' blocks (numpy's ufuncs release the GIL): 2 were slower in CPU
 # and wall time at load 4-5 on the 2 shared cores (ocean-ref bench strategies); workers=2 for an idle machine
 
@@ -331,8 +331,7 @@ def query(strategy, xz, t: float, *, tol=None, max_iter: int = 40, with_velocity
 
         x, z = np.ascontiguousarray(xz[:, 0]), np.ascontiguousarray(xz[:, 1])
         jit = strategy.name == "perlin" and backend_of(backend) == "drjit"
-        field = height_field(strategy, x, z, t, workers=HEIGHT_FIELD_WORKERS if workers is None else int(workers),
-                             jit=jit, threads=workers)
+        field = height_field(strategy, x, z, t, workers, jit=jit)
     if field is not None:
         pos, n = field
         x0, it = xz.copy(), 0

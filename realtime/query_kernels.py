@@ -301,24 +301,23 @@ class SpectrumKernel:
 
 
 HEIGHT_FIELD_SPLIT = 32768  # points from which Perlin noise is evaluated in one part per thread
+HEIGHT_FIELD_WORKERS = 2  # threads of the numpy Perlin octave sums (numpy releases the GIL in its loops)
 
 
-def height_field(strategy, x, z, t: float, workers: int = 2, *, jit: bool = False, threads=None):
+def height_field(strategy, x, z, t: float, workers: int | None = None, *, jit: bool = False):
     """Positions and unit normals (N, 3) float64 of the height-field strategies without a wave set (flat
     water, Perlin noise) at the query points themselves (their rest points: nothing moves sideways),
     or None for any other strategy: the fast path of their queries.
 
-    Perlin noise is evaluated as the mesh evaluates it (the strategy's own dtype, float32 for a
-    Frame's), its octaves' coordinates ``x f`` formed in float64 and split into cell and fraction there
-    (:class:`realtime.noise.SlicePoints`), so far points keep their sub-cell position; the error is
-    then float32's in the noise arithmetic, a few ulp of each octave's amplitude. From
-    :data:`HEIGHT_FIELD_SPLIT` points on, the points go in ``workers`` parts to as many threads
-    (the same numbers: each point's sum is formed alone). ``jit``: Perlin noise by the compiled
-    kernel (:func:`realtime.query_jit.perlin_field`, the same arithmetic, on Dr.Jit's pool of
-    ``threads``).
+    Perlin noise is the strategy's own octave sum (:meth:`~realtime.waves.perlin.PerlinNoise.heights`,
+    in its dtype, float32 for a Frame's, as the mesh), its octaves' coordinates formed in float64
+    (``coords``), so far points keep their sub-cell position; the error is then float32's in the
+    noise arithmetic, a few ulp of each octave's amplitude. From :data:`HEIGHT_FIELD_SPLIT` points on
+    the points go in ``workers`` (default :data:`HEIGHT_FIELD_WORKERS`) parts to as many threads (the
+    same numbers: each point's sum is formed alone). ``jit``: by the compiled kernel
+    (:func:`realtime.query_jit.perlin_field`, the same arithmetic) on Dr.Jit's pool of ``workers``
+    threads (None: the pool as it is).
     """
-    from .noise import perlin3_slice
-
     N = len(x)
     pos = np.zeros((N, 3))
     pos[:, 0], pos[:, 2] = x, z
@@ -332,27 +331,18 @@ def height_field(strategy, x, z, t: float, workers: int = 2, *, jit: bool = Fals
     if jit and dt == np.float32 and N:
         from .query_jit import perlin_field
 
-        H, Hx, Hz = perlin_field(strategy, x, z, t, threads)
-        return _height_field_answer(pos, nrm, H, Hx, Hz)
-    tau = float(t) * strategy.cfg.noise_speed
-    H, Hx, Hz = (np.zeros(N, dt) for _ in range(3))
+        return _height_field_answer(pos, nrm, *perlin_field(strategy, x, z, t, workers))
+    H, Hx, Hz = (np.empty(N, dt) for _ in range(3))
 
-    def octaves(sl):  # the octave sum over the points sl (numpy releases the GIL in its loops)
-        for a, f in zip(strategy.amplitudes, strategy.frequencies, strict=True):
-            n, gx, gy = perlin3_slice(x[sl] * float(f), z[sl] * float(f), tau, dtype=dt, gradient=True)
-            H[sl] += dt.type(a) * n
-            af = dt.type(a * f)  # chain rule, as the strategy's heights()
-            Hx[sl] += af * gx
-            Hz[sl] += af * gy
+    def octaves(sl):
+        _, _, H[sl], Hx[sl], Hz[sl] = strategy.heights(x[sl], z[sl], t, coords=np.float64)
 
-    if workers > 1 and N >= HEIGHT_FIELD_SPLIT:
-        from .noise import _slice_table
+    threads = HEIGHT_FIELD_WORKERS if workers is None else int(workers)
+    if threads > 1 and N >= HEIGHT_FIELD_SPLIT:
         from .query import _pool
 
-        _slice_table(tau, dt.str)  # the plane's table built here, once: the threads only read it
-
-        cut = np.linspace(0, N, workers + 1).astype(int)
-        list(_pool(workers).map(octaves, [slice(a, b) for a, b in zip(cut[:-1], cut[1:], strict=True)]))
+        cut = np.linspace(0, N, threads + 1).astype(int)
+        list(_pool(threads).map(octaves, [slice(a, b) for a, b in zip(cut[:-1], cut[1:], strict=True)]))
     else:
         octaves(slice(0, N))
     return _height_field_answer(pos, nrm, H, Hx, Hz)

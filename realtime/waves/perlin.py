@@ -37,15 +37,20 @@ class PerlinNoise(WaveStrategy):
     def advance(self, t: float, dt: float) -> None:
         pass  # no life cycle: the noise is a function of (x, z, t)
 
-    def heights(self, x0, z0, t: float, gradient: bool = True):
-        """``H`` and (if asked) ``H_x``, ``H_z`` at the points (flattened arrays)."""
-        x0, z0 = as_points(x0, z0, self.dtype)
+    def heights(self, x0, z0, t: float, gradient: bool = True, coords=None):
+        """``H`` and (if asked) ``H_x``, ``H_z`` at the points (flattened arrays), in the strategy's
+        dtype. ``coords``: the dtype the octaves' coordinates ``x f`` are formed (and split into cell
+        and fraction, :class:`realtime.noise.SlicePoints`) in; default the strategy's, as the mesh
+        does; float64 keeps far points' sub-cell position (the height queries,
+        :func:`realtime.query_kernels.height_field`)."""
+        cd = self.dtype if coords is None else np.dtype(coords)
+        x0, z0 = as_points(x0, z0, cd)
         tau = float(t) * self.cfg.noise_speed
-        H = np.zeros_like(x0)
-        Hx = np.zeros_like(x0)
-        Hz = np.zeros_like(x0)
+        H = np.zeros(x0.shape, self.dtype)
+        Hx = np.zeros(x0.shape, self.dtype)
+        Hz = np.zeros(x0.shape, self.dtype)
         for a, f in zip(self.amplitudes, self.frequencies, strict=True):
-            fd = self.dtype.type(f)
+            fd = cd.type(f)
             res = perlin3_slice(x0 * fd, z0 * fd, tau, dtype=self.dtype, gradient=gradient)
             if not gradient:
                 H += self.dtype.type(a) * res
