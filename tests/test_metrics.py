@@ -202,8 +202,15 @@ def test_flip_on_a_region_equals_the_whole_image_there_and_needs_the_whole_suppo
     assert p.metric("hdr_flip", region) == float(np.mean(whole[region]))
     with pytest.raises(MetricError, match="outside the region"):
         p.metric("hdr_flip")
-    with pytest.raises(MetricError, match="fixed exposure range"):
-        M.hdr_flip_map(t, r, region=region)
+    # each way a region cannot be used: no fixed range, a mask of another shape, a stack of images
+    for args, kw in (((t, r), {"region": region}),
+                     ((t, r), {"exposure": ex, "region": region[:-1]}),
+                     ((np.stack([t, t]), np.stack([r, r])), {"exposure": ex, "region": region})):
+        with pytest.raises(MetricError, match="HDR-FLIP on a region needs one image"):
+            M.hdr_flip_map(*args, **kw)
+    from ocean_ref.metrics.flip import exposure_range
+    with pytest.raises(MetricError, match="exposure range needs one image"):
+        exposure_range(np.stack([r, r]))
 
 
 @pytest.mark.parametrize("peak", [300.0, 1e12, 0.0])
