@@ -159,3 +159,60 @@ def test_allowed_difference_known_answers_and_coverage():
             ivs.append([I.from_passes(row, method="batch means") for row in x])
         misses += any(abs(p.value - q.value) > I.allowed_difference(p, q, m) for p, q in zip(*ivs, strict=True))
     assert misses / trials <= 0.05 + 3 * math.sqrt(0.05 * 0.95 / trials)  # the family-wise level
+
+
+def _blurred_abs_error(radius):
+    """A per-pixel map whose values share their inputs with the pixels within ``radius`` (as FLIP's
+    filters make them), edges clamped."""
+    from scipy import ndimage
+
+    return lambda t, r: ndimage.uniform_filter(np.abs(np.asarray(t) - np.asarray(r)).mean(-1),
+                                               size=2 * radius + 1, mode="nearest")
+
+
+def _blur_case(rng, K=8, H=48, W=64):
+    mask = np.ones((H, W), bool)
+    mask[:10, :20] = False  # a hole: only the masked pixels count
+    test = np.full((H, W, 3), 1.1)
+    return mask, test, [1.0 + rng.normal(0.0, 0.05, (H, W, 3)) for _ in range(K)]
+
+
+def test_tiled_jackknife_with_the_whole_image_as_neighbourhood_is_the_grouped_jackknife():
+    """sum_t Cov(S_t, N_t) with N_t the whole image is Var(sum_t S_t): the grouped jackknife of the
+    image mean, recomputed whole with each group of passes left out (every tile evaluated, context
+    enough for the map's reach, clamped edges as the crops replicate them)."""
+    from ocean_ref.metrics.passes import tiled_jackknife
+
+    rng = np.random.default_rng(5)
+    fmap = _blurred_abs_error(3)
+    mask, test, ref = _blur_case(rng, K=16)
+    counts = [1, 2] * 8
+    full = float(np.mean(fmap(test, I.combine(ref, counts))[mask]))
+    iv = tiled_jackknife(fmap, full, None, test, ref, counts, mask, np.ones(mask.shape), pad=3, neighbour=64)
+    whole = I.jackknife_passes(lambda keep: float(np.mean(fmap(test, I.combine(ref, counts, keep))[mask])),
+                               16, I.JACKKNIFE_GROUPS)
+    assert iv.value == full and iv.dof == whole.dof == I.JACKKNIFE_GROUPS - 1
+    assert iv.half_width == pytest.approx(whole.half_width, rel=1e-9)
+
+
+def test_tiled_jackknife_counts_the_covariance_of_neighbouring_tiles():
+    """A map that spreads each pixel's noise over 8 pixels around it: with the neighbourhoods its
+    interval is calibrated (seed SD / rms stated standard error within 0.85 .. 1.15; 150 seeds put
+    the ratio's own 95 % range at about 0.89 .. 1.11), while the tiles' variances alone state it too
+    narrow (the ratio measured 1.33: above 1.15)."""
+    from ocean_ref.metrics.passes import tiled_jackknife
+
+    R, K = 8, 8
+    fmap = _blurred_abs_error(R)
+    rng = np.random.default_rng(11)
+    values, se = [], {0: [], 2 * R: []}
+    for _ in range(150):
+        mask, test, ref = _blur_case(rng, K)
+        full = float(np.mean(fmap(test, I.combine(ref, [1] * K))[mask]))
+        values.append(full)
+        for nb in se:
+            se[nb].append(tiled_jackknife(fmap, full, None, test, ref, [1] * K, mask, np.ones(mask.shape),
+                                          pad=R, neighbour=nb).standard_error)
+    ratio = {nb: float(np.std(values, ddof=1) / np.sqrt(np.mean(np.square(s)))) for nb, s in se.items()}
+    assert 0.85 <= ratio[2 * R] <= 1.15, ratio
+    assert ratio[0] > 1.15, ratio

@@ -30,7 +30,7 @@ from ..metrics import intervals as I
 from ..metrics.bands import DISTANCE_EDGES_M, INCIDENCE_EDGES_DEG
 from ..metrics.flip import exposure_range
 from ..metrics.noise import RESOLVED_K, noise_summary, pooled_variance
-from ..metrics.passes import FLIP_PAD, error_intervals, tiled_jackknife
+from ..metrics.passes import FLIP_NEIGHBOUR, FLIP_PAD, error_intervals, tiled_jackknife
 from .base import BASE, Comparison, ExperimentResult, Renders, against
 from .registry import EXPERIMENTS
 
@@ -111,7 +111,7 @@ def comparison_intervals(c: Comparison, pair: M.PairErrors, full: bool) -> dict[
     if m.get("hdr_flip") is not None and fp:
         ex = (fp["start_exposure"], fp["stop_exposure"])
         ivs["hdr_flip"] = tiled_jackknife(lambda t, r: M.hdr_flip_map(t, r, ex, fp["ppd"])[0], m["hdr_flip"],
-                                          *args, pad=FLIP_PAD)
+                                          *args, pad=FLIP_PAD, neighbour=FLIP_NEIGHBOUR)
     return ivs
 
 

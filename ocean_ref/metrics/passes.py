@@ -22,12 +22,15 @@ jackknife (:mod:`.intervals`), which keeps the pairing of test and reference.
 noise (their expectation rises with it). Their intervals (the noise of the number, not its bias):
 MAE by the leave-one-pass-out jackknife over every pixel; CIEDE2000 and HDR-FLIP, which cost seconds
 per 640x360 evaluation, by a grouped jackknife (:data:`~.intervals.JACKKNIFE_GROUPS` pass groups) on
-tiles of the image (:func:`tiled_jackknife`): the image mean is a sum over tiles, whose noise is
-independent from tile to tile, so its variance is the sum of the tiles' jackknife variances, estimated
+tiles of the image (:func:`tiled_jackknife`): the image mean is a sum over tiles S_t, so its
+variance is sum_t Cov(S_t, S) = sum_t Cov(S_t, N_t), N_t the sum over the tile and the pixels within
+``neighbour`` of it, where the map's values at pixels farther apart share no noise (the passes'
+pixels are independent: box reconstruction filter). Each term is a jackknife covariance, estimated
 on the :data:`TOP_TILES` noisiest tiles (by the summed variance of the difference) exactly and on
 :data:`DRAWN_TILES` drawn from the rest, weighted by the share they stand for. HDR-FLIP's spatial
-filters see :data:`FLIP_PAD` pixels around each tile. Images of at most ``TOP_TILES + DRAWN_TILES``
-tiles are done whole.
+filters see :data:`FLIP_PAD` pixels of context around each tile's neighbourhood, which is
+:data:`FLIP_NEIGHBOUR` pixels wide; CIEDE2000 is per pixel (neighbourhood 0). Images of at most
+``TOP_TILES + DRAWN_TILES`` tiles are done whole.
 
 References
 ----------
@@ -48,6 +51,13 @@ DRAWN_TILES = 32  # tiles drawn at random from the rest (weights n_rest / DRAWN_
 # default scene (320x180, 16 spp) the half-widths with 8 equal those with 10 within 0.1 % for deep, fog,
 # specular and reflection at 0.69x the FLIP time; 4 moved reflection's by 10 %
 FLIP_PAD = 8
+# pixels around a tile whose HDR-FLIP values covary with the tile's (FLIP's filters smear one pixel's
+# noise over its neighbours' values). Fog at 640x360, 16 spp, 24 seeds, every tile: seed SD / rms
+# stated SE 1.35 with none (a sum of tile variances: too narrow), 1.24 with 2, 1.21 with 4, 1.20 with
+# 6 to 12, and 1.16 for the grouped jackknife of the whole image; specular, 20 seeds: 1.10, 1.02,
+# 1.00, 0.99. 4 holds 97 % of the covariance at 0.7x the pixels of 8. CIEDE2000's values share no
+# noise (1.06 with 0 and with 8)
+FLIP_NEIGHBOUR = 4
 TILE_SEED = 20240611  # seed of the tile draw (a fixed one: the same inputs give the same interval)
 
 
@@ -150,31 +160,36 @@ def _unmosaic(img: np.ndarray, T: int, s: int) -> np.ndarray:
 
 
 def tiled_jackknife(map_fn, full: float, test_passes, test, ref_passes, counts, mask, score, *,
-                    pad: int = 0, groups: int = I.JACKKNIFE_GROUPS) -> I.Interval:
+                    pad: int = 0, neighbour: int = 0, groups: int = I.JACKKNIFE_GROUPS) -> I.Interval:
     """Interval of the image mean of ``map_fn(test, ref)`` (a per-pixel map) over ``mask``.
 
     ``full`` is that mean on the whole image (the value); ``score`` (H, W) the per-pixel noise that
-    ranks the tiles (e.g. the summed variance of the difference). Grouped jackknife over the passes:
-    each group of passes is left out on both sides at once (paired).
+    ranks the tiles (e.g. the summed variance of the difference); ``pad`` the context pixels the map
+    needs around the pixels it is exact at; ``neighbour`` the pixels around a tile whose values covary
+    with the tile's (module doc). Grouped jackknife over the passes: each group of passes is left out on
+    both sides at once (paired), and var = (G - 1) / G sum_t w_t sum_g (S_gt - S_t)(N_gt - N_t) / M^2.
     """
     counts = np.asarray(counts, np.float64)
     K, M = counts.size, int(mask.sum())
     gs = I.pass_groups(K, groups)
-    method = (f"jackknife over {len(gs)} groups of {K} passes on tiles of {TILE}x{TILE} pixels")
+    method = (f"jackknife over {len(gs)} groups of {K} passes on tiles of {TILE}x{TILE} pixels"
+              + (f" with their {neighbour}-pixel neighbourhoods" if neighbour else ""))
     if len(gs) < 2 or M == 0:
         return I.Interval(float(full), np.inf, K, method, spp=int(counts.sum()))
     corners, w = _tiles(mask, np.asarray(score, np.float64))
-    sel = _crop(mask, corners, pad)[:, pad:pad + TILE, pad:pad + TILE]
+    ctx = pad + neighbour  # crop margin around a tile
+    s = TILE + 2 * ctx
+    sel = _crop(mask, corners, ctx)
 
     def sums(passes):  # per group: sum of n_k x_k over its passes, on the crops
-        c = [_crop(np.asarray(p, np.float64), corners, pad) for p in passes]
+        c = [_crop(np.asarray(p, np.float64), corners, ctx) for p in passes]
         return [sum(counts[k] * c[k] for k in g) for g in gs], sum(counts[k] * c[k] for k in range(K))
 
     r_g, r_all = sums(ref_passes)
     if test_passes is not None:
         t_g, t_all = sums(test_passes)
     else:
-        t_fixed = _crop(np.asarray(test, np.float64), corners, pad)
+        t_fixed = _crop(np.asarray(test, np.float64), corners, ctx)
     N = counts.sum()
     G, T = len(gs), len(corners)
     Ng = [N - counts[g].sum() for g in gs]
@@ -184,11 +199,16 @@ def tiled_jackknife(map_fn, full: float, test_passes, test, ref_passes, counts, 
     # of its per-pixel time: 8 calls on 48 tiles took twice one call on all of them); each crop keeps
     # its own context of ``pad`` pixels, as within one group's mosaic
     f = _unmosaic(np.asarray(map_fn(_mosaic(np.concatenate(tests)), _mosaic(np.concatenate(refs))),
-                             np.float64), G * T, TILE + 2 * pad)
-    f = f.reshape(G, T, TILE + 2 * pad, TILE + 2 * pad)[:, :, pad:pad + TILE, pad:pad + TILE]
-    S = np.sum(np.where(sel[None], f, 0.0), axis=(2, 3))  # (G, T) tile sums with each group left out
-    var_tiles = (G - 1) / G * np.sum((S - S.mean(0)) ** 2, axis=0)
-    var = float(np.sum(w * var_tiles)) / (M * M)
+                             np.float64), G * T, s).reshape(G, T, s, s)
+    f = np.where(sel[None], f, 0.0)
+    tile, near = slice(ctx, ctx + TILE), slice(pad, s - pad)
+    S = np.sum(f[:, :, tile, tile], axis=(2, 3))  # (G, T) tile sums with each group left out
+    Nb = np.sum(f[:, :, near, near], axis=(2, 3))  # ... and the sums over their neighbourhoods
+    cov_tiles = (G - 1) / G * np.sum((S - S.mean(0)) * (Nb - Nb.mean(0)), axis=0)
+    var = float(np.sum(w * cov_tiles)) / (M * M)
+    if var <= 0.0:  # covariances cancelling the variances: no neighbourhood to trust, tiles alone
+        var = float(np.sum(w * (G - 1) / G * np.sum((S - S.mean(0)) ** 2, axis=0))) / (M * M)
+        method += " (neighbourhood covariance not positive: tile variances alone)"
     if np.any(w != 1.0):
         method += f" ({TOP_TILES} noisiest and {DRAWN_TILES} drawn of {int(round(w.sum()))} tiles)"
     return I.Interval(float(full), I.t_quantile(G - 1) * float(np.sqrt(var)), K, method,
