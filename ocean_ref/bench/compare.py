@@ -34,14 +34,17 @@ what the samplers buy.
    on the sun-lit smooth base plus Phong (before) or on the sunless base plus the real-time sun
    (after).
 
-4. **Calibration of the intervals over seeds**: fog and specular at 160x90, 16 spp, at
-   :data:`CALIBRATION_SEEDS` seeds (``--quick``: 8): per headline, the seed-to-seed standard
-   deviation of its value divided by the root mean square of the standard errors its intervals state
-   (half-width / t). Calibrated intervals give 1; with K seeds the ratio's own 95 % range is
-   sqrt(chi2(K - 1) / (K - 1)) at its 2.5 and 97.5 % points, printed with it.
+4. **Calibration of the intervals over seeds**: fog and specular at 320x180 (``--quick``: 160x90),
+   16 spp, at :data:`CALIBRATION_SEEDS` seeds (``--quick``: 8), each a whole ``ocean-ref compare``
+   of those two experiments: per headline, the seed-to-seed standard deviation of its value divided by
+   the root mean square of the standard errors its intervals state (half-width / t). Calibrated
+   intervals give 1; with K seeds the ratio's own 95 % range is sqrt(chi2(K - 1) / (K - 1)) at its
+   2.5 and 97.5 % points, printed with it. ``--calibration-size 640x360`` measures it at the default
+   compare's size (about 35 s a seed).
 
 Run: ``ocean-ref bench compare`` (or ``python -m ocean_ref.bench.compare [--quick] [--spp N]
-[--no-samplers] [--no-calibration]``).
+[--no-samplers] [--no-calibration] [--calibration-only] [--calibration-size WxH]
+[--calibration-seeds N]``).
 """
 
 from __future__ import annotations
@@ -60,9 +63,9 @@ SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler
 NOISY = ("deep", "fog", "specular")
 SEEDS = (0, 1000003)  # the second compare's seed is far from the first (and shares no pass with it)
 HEADLINES = ("rmse_unbiased", "mae", "ciede2000_mean", "hdr_flip")
-CALIBRATION_SEEDS = 16  # seeds of the interval calibration (from CALIBRATION_SEED0 on; --quick: 8)
+CALIBRATION_SEEDS = 24  # seeds of the interval calibration (from CALIBRATION_SEED0 on; --quick: 8)
 CALIBRATION_SEED0 = 100
-CALIBRATION_SIZE = (160, 90)
+CALIBRATION_SIZE = (320, 180)  # --quick: half of it
 CALIBRATION_EXPERIMENTS = ("fog", "specular")
 
 
@@ -200,21 +203,26 @@ def pairings(quick: bool = False) -> list[dict]:
     return rows
 
 
-def calibration(quick: bool = False) -> list[dict]:
+def calibration(quick: bool = False, size: tuple[int, int] | None = None, seeds: int | None = None) -> list[dict]:
     """Seed-to-seed spread of each headline against the standard errors its intervals state (module
-    doc, section 4)."""
+    doc, section 4); ``size`` and ``seeds`` override the defaults (:data:`CALIBRATION_SIZE`,
+    :data:`CALIBRATION_SEEDS`; ``quick``: half the size, 8 seeds)."""
     from scipy import stats
 
     from ..experiments import run_compare
     from ..metrics.intervals import Interval
 
-    n = 8 if quick else CALIBRATION_SEEDS
+    n = seeds or (8 if quick else CALIBRATION_SEEDS)
+    size = tuple(size) if size else tuple(d // 2 for d in CALIBRATION_SIZE) if quick else CALIBRATION_SIZE
     got = {e: {k: ([], []) for k in HEADLINES} for e in CALIBRATION_EXPERIMENTS}
     with tempfile.TemporaryDirectory(prefix="ocean-ref-bench-calibration-") as tmp:
+        t0 = time.perf_counter()
         for i, seed in enumerate(range(CALIBRATION_SEED0, CALIBRATION_SEED0 + n)):
-            res = run_compare(SCENE, out_dir=Path(tmp) / str(i), spp=16, size=CALIBRATION_SIZE,
+            res = run_compare(SCENE, out_dir=Path(tmp) / str(i), spp=16, size=size,
                               experiments=",".join(CALIBRATION_EXPERIMENTS), progress=False,
                               write_report=False, overrides=[f"reference.seed={seed}"])
+            print(f"calibration: seed {seed} ({i + 1} of {n}), {time.perf_counter() - t0:.0f} s",
+                  file=sys.stderr, flush=True)
             for e in CALIBRATION_EXPERIMENTS:
                 for k in HEADLINES:
                     iv = Interval.from_dict(res.metrics["experiments"][e]["intervals"][k])
@@ -222,7 +230,7 @@ def calibration(quick: bool = False) -> list[dict]:
                     got[e][k][1].append(iv.standard_error)
     lo, hi = (float(np.sqrt(stats.chi2.ppf(q, n - 1) / (n - 1))) for q in (0.025, 0.975))
     rows = []
-    print(f"\ninterval calibration ({CALIBRATION_SIZE[0]}x{CALIBRATION_SIZE[1]}, 16 spp, seeds "
+    print(f"\ninterval calibration ({size[0]}x{size[1]}, 16 spp, seeds "
           f"{CALIBRATION_SEED0}..{CALIBRATION_SEED0 + n - 1}): seed SD / rms stated SE (1 when calibrated; "
           f"95 % range for {n} seeds {lo:.2f}..{hi:.2f})")
     print(f"{'experiment':<10} {'metric':<15} {'seed SD':>10} {'stated SE':>10} {'ratio':>7}")
@@ -233,13 +241,14 @@ def calibration(quick: bool = False) -> list[dict]:
             ratio = sd / rms if rms > 0 else float("inf")
             flag = "" if lo <= ratio <= hi else ("  (too narrow)" if ratio > hi else "  (conservative)")
             rows.append({"experiment": e, "metric": k, "seed_sd": sd, "stated_se": rms, "ratio": ratio,
-                         "range": [lo, hi], "seeds": n})
+                         "range": [lo, hi], "seeds": n, "size": list(size)})
             print(f"{e:<10} {k:<15} {sd:10.3g} {rms:10.3g} {ratio:7.2f}" + flag)
     return rows
 
 
 def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True,
-         with_calibration: bool = True) -> dict:
+         with_calibration: bool = True, calibration_size: tuple[int, int] | None = None,
+         calibration_seeds: int | None = None) -> dict:
     from ..experiments import run_compare
     from ..experiments.compare import DEFAULT_BUDGET_S, DEFAULT_TARGET, default_spp
 
@@ -317,12 +326,40 @@ def main(quick: bool = False, spp: int | None = None, with_samplers: bool = True
     if with_samplers:
         out["samplers"] = samplers(quick)
     if with_calibration:
-        out["calibration"] = calibration(quick)
+        out["calibration"] = calibration(quick, calibration_size, calibration_seeds)
     return out
+
+
+def _option(args: list[str], name: str):
+    """The value after ``name`` in ``args`` (None when absent; ValueError when it has none)."""
+    if name not in args:
+        return None
+    i = args.index(name)
+    if i + 1 >= len(args):
+        raise ValueError(f"{name} needs a value")
+    return args[i + 1]
 
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    n = int(args[args.index("--spp") + 1]) if "--spp" in args else None
-    main(quick="--quick" in args, spp=n, with_samplers="--no-samplers" not in args,
-         with_calibration="--no-calibration" not in args)
+    try:
+        n = _option(args, "--spp")
+        n = None if n is None else int(n)
+        cal_size = _option(args, "--calibration-size")
+        cal_size = None if cal_size is None else tuple(int(v) for v in cal_size.lower().split("x"))
+        cal_seeds = _option(args, "--calibration-seeds")
+        cal_seeds = None if cal_seeds is None else int(cal_seeds)
+        if (cal_size is not None and (len(cal_size) != 2 or min(cal_size) < 16 or max(cal_size) > 4096)) \
+                or (cal_seeds is not None and not 3 <= cal_seeds <= 1000):
+            raise ValueError
+    except ValueError as e:
+        said = str(e) if "needs a value" in str(e) else ""
+        print(f"bench compare: {said + '; ' if said else ''}--spp N (an integer), --calibration-size WxH (16..4096 each), "
+              "--calibration-seeds N (3..1000)", file=sys.stderr)
+        raise SystemExit(2) from None
+    if "--calibration-only" in args:
+        calibration("--quick" in args, cal_size, cal_seeds)
+    else:
+        main(quick="--quick" in args, spp=n, with_samplers="--no-samplers" not in args,
+             with_calibration="--no-calibration" not in args, calibration_size=cal_size,
+             calibration_seeds=cal_seeds)
