@@ -80,8 +80,14 @@ def test_sqrt_maps_endpoints():
 
 
 def test_agreement_of_independent_intervals():
-    a, b = I.Interval(1.0, 0.3, 8, "m"), I.Interval(1.4, 0.3, 8, "m")
-    assert a.agrees_with(b) and not a.agrees_with(I.Interval(1.5, 0.3, 8, "m"))
+    """agrees_with is allowed_difference's bound: two half-widths of 0.3 from 8 passes (t_7 times the
+    standard error) allow t_14(0.975) sqrt(2) 0.3 / t_7(0.975) = 0.385, and 0.534 for 5 comparisons."""
+    a = I.Interval(1.0, 0.3, 8, "m")
+    allowed = stats.t.ppf(0.975, 14) * math.sqrt(2) * 0.3 / stats.t.ppf(0.975, 7)
+    assert I.allowed_difference(a, a) == pytest.approx(allowed, rel=1e-12)
+    assert a.agrees_with(I.Interval(1.38, 0.3, 8, "m")) and not a.agrees_with(I.Interval(1.39, 0.3, 8, "m"))
+    assert a.agrees_with(I.Interval(1.53, 0.3, 8, "m"), comparisons=5)
+    assert not a.agrees_with(I.Interval(1.54, 0.3, 8, "m"), comparisons=5)
 
 
 def test_pass_groups_partition():

@@ -75,8 +75,7 @@ def test_headline_error_is_free_of_the_reference_noise():
         plain[spp] = float(np.mean(dbar ** 2))  # the plain MSE: e^2 + Var(d)
     lo, hi = got[4], got[16]
     assert lo["rmse_unbiased"].agrees_with(hi["rmse_unbiased"]), (lo["rmse_unbiased"], hi["rmse_unbiased"])
-    assert lo["mae"].value - hi["mae"].value > np.hypot(lo["mae"].half_width, hi["mae"].half_width), \
-        (lo["mae"], hi["mae"])
+    assert not lo["mae"].agrees_with(hi["mae"]) and lo["mae"].value > hi["mae"].value, (lo["mae"], hi["mae"])
     # the bias of the plain MSE is the variance of the mean difference: about 4x smaller at 4x the spp
     bias = {n: plain[n] - got[n]["mse_unbiased"].value for n in (4, 16)}
     assert bias[4] > 0 and bias[16] > 0 and 2.0 < bias[4] / bias[16] < 8.0, bias

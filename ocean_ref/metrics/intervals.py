@@ -135,10 +135,10 @@ class Interval:
             return None
         return math.ceil(self.spp * k / self.n_passes)
 
-    def agrees_with(self, other: Interval) -> bool:
-        """|a - b| within the half-width of the difference of two independent intervals,
-        sqrt(h_a^2 + h_b^2) (both at this level)."""
-        return abs(self.value - other.value) <= math.hypot(self.half_width, other.half_width)
+    def agrees_with(self, other: Interval, comparisons: int = 1) -> bool:
+        """|a - b| within :func:`allowed_difference` of two independent intervals (at this level,
+        Bonferroni over ``comparisons``)."""
+        return abs(self.value - other.value) <= allowed_difference(self, other, comparisons, self.level)
 
     def text(self, fmt: str = ".3g", rel: float = RESOLVE_REL) -> str:
         """``"0.619 ± 0.031"``; an unresolved number says so (and the spp it needs, when known)."""
@@ -190,17 +190,13 @@ def allowed_difference(a: Interval, b: Interval, comparisons: int = 1, level: fl
     Normal quantiles there would under-cover for intervals from few pass groups: a jackknife over 8
     groups has 7 degrees of freedom, and t_7 at the 0.25 % tail is 4.03 against the normal's 3.02.
     """
-    from scipy import stats
-
     se = [(iv.standard_error, iv.dof) for iv in (a, b)]
     var = sum(s * s for s, _ in se)
     if var == 0.0 or not np.isfinite(var):
         return var  # two exact numbers must be equal; an unresolvable one allows anything
     # Welch-Satterthwaite; a side of infinite dof (or none) adds nothing to the denominator
     nu = var ** 2 / max(sum(s ** 4 / n for s, n in se if s > 0), 1e-300)
-    p = 1.0 - 0.5 * (1.0 - float(level)) / max(int(comparisons), 1)
-    t = float(stats.norm.ppf(p) if not np.isfinite(nu) else stats.t.ppf(p, nu))
-    return t * math.sqrt(var)
+    return t_quantile(nu, 1.0 - (1.0 - float(level)) / max(int(comparisons), 1)) * math.sqrt(var)
 
 
 def from_passes(values: Sequence[float], weights: Sequence[float] | None = None, *,
