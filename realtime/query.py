@@ -489,8 +489,9 @@ def solve_jit(kern, strategy, t: float, xz, tol, max_iter: int, workers: int | N
 _POOLS: dict = {}
 
 
-def _pool(workers: int):
-    """A thread pool of ``workers`` threads, made once per size."""
+def worker_pool(workers: int):
+    """A thread pool of ``workers`` threads, made once per size (the numpy backend's blocks and the
+    height fields' parts, :func:`realtime.query_kernels.height_field`, share it)."""
     if workers not in _POOLS:
         from concurrent.futures import ThreadPoolExecutor
 
@@ -533,7 +534,7 @@ def solve_blocks(kern, x, z, tol, max_iter: int, workers: int = WORKERS):
             bad = bad[res[bad] > tb]
         return (u, *kern.answer(x[b], z[b], u, rows), res, it)
 
-    parts = list(_pool(workers).map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
+    parts = list(worker_pool(workers).map(work, blocks) if workers > 1 and len(blocks) > 1 else map(work, blocks))
     if len(parts) == 1:
         return parts[0]
     u, pos, nrm, vel, res, it = zip(*parts, strict=True)

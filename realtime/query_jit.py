@@ -65,7 +65,7 @@ import math
 
 import numpy as np
 
-from .query import DET_MIN
+from .query import DET_MIN, QueryError
 from .query_kernels import TWO_PI
 
 MIN_LLVM_MAJOR = 16  # 15 aborts on llvm.minimum/maximum (docs/renderer-notes.md §8); 16-18 untested, 19
@@ -434,7 +434,7 @@ def perlin_field(strategy, x, z, t: float, threads: int | None = None):
 
     dt = np.dtype(strategy.dtype)
     if dt != np.float32:
-        raise ValueError("the compiled Perlin field is float32 (the mesh's dtype)")
+        raise QueryError(f"the compiled Perlin field is float32 (the mesh's dtype), got {dt}")
     tau = float(t) * float(strategy.cfg.noise_speed)
     cache = getattr(strategy, "_query_jit_perlin", None)
     if cache is None or cache[0] != tau:

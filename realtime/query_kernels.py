@@ -339,10 +339,10 @@ def height_field(strategy, x, z, t: float, workers: int | None = None, *, jit: b
 
     threads = HEIGHT_FIELD_WORKERS if workers is None else int(workers)
     if threads > 1 and N >= HEIGHT_FIELD_SPLIT:
-        from .query import _pool
+        from .query import worker_pool
 
         cut = np.linspace(0, N, threads + 1).astype(int)
-        list(_pool(threads).map(octaves, [slice(a, b) for a, b in zip(cut[:-1], cut[1:], strict=True)]))
+        list(worker_pool(threads).map(octaves, [slice(a, b) for a, b in zip(cut[:-1], cut[1:], strict=True)]))
     else:
         octaves(slice(0, N))
     return _height_field_answer(pos, nrm, H, Hx, Hz)
