@@ -222,3 +222,34 @@ def test_tiled_jackknife_counts_the_covariance_of_neighbouring_tiles():
     ratio = {nb: float(np.std(values, ddof=1) / np.sqrt(np.mean(np.square(s)))) for nb, s in se.items()}
     assert 0.85 <= ratio[2 * R] <= 1.15, ratio
     assert ratio[0] > 1.15, ratio
+
+
+def test_tiled_jackknife_never_states_a_negative_variance():
+    """Where the tiles' covariances with their neighbourhoods sum to a negative variance, the interval
+    is the tiles' variances alone (conservative; never a NaN or a zero half-width), and says so. The
+    map here sets each crop's neighbourhood ring to minus twice its tile's mean error (N = S - 2 S
+    n_ring / n_tile < 0 for every tile, corners included), the tile itself to the error: the same
+    tile sums as the map with no neighbourhood."""
+    from ocean_ref.metrics.passes import TILE, tiled_jackknife
+
+    nb = 4
+    s = TILE + 2 * nb  # the crops' side (no context pad)
+
+    def fmap(t, r):
+        e = np.abs(np.asarray(t) - np.asarray(r)).mean(-1)
+        if e.shape[0] % s or e.shape[1] % s:  # the crops of the run without a neighbourhood: the error
+            return e
+        blocks = e.reshape(e.shape[0] // s, s, e.shape[1] // s, s)
+        centre = blocks[:, nb:nb + TILE, :, nb:nb + TILE].mean(axis=(1, 3), keepdims=True)
+        out = np.broadcast_to(-2.0 * centre, blocks.shape).copy()
+        out[:, nb:nb + TILE, :, nb:nb + TILE] = blocks[:, nb:nb + TILE, :, nb:nb + TILE]
+        return out.reshape(e.shape)
+
+    rng = np.random.default_rng(2)
+    mask, test, ref = _blur_case(rng)
+    args = (None, test, ref, [1] * len(ref), mask, np.ones(mask.shape))
+    iv = tiled_jackknife(fmap, 0.1, *args, neighbour=nb)
+    alone = tiled_jackknife(fmap, 0.1, *args)
+    assert "not positive: tile variances alone" in iv.method
+    assert np.isfinite(iv.half_width) and iv.half_width > 0
+    assert iv.half_width == pytest.approx(alone.half_width, rel=1e-12)

@@ -24,9 +24,9 @@ MAE by the leave-one-pass-out jackknife over every pixel; CIEDE2000 and HDR-FLIP
 per 640x360 evaluation, by a grouped jackknife (:data:`~.intervals.JACKKNIFE_GROUPS` pass groups) on
 tiles of the image (:func:`tiled_jackknife`): the image mean is a sum over tiles S_t, so its
 variance is sum_t Cov(S_t, S) = sum_t Cov(S_t, N_t), N_t the sum over the tile and the pixels within
-``neighbour`` of it, where the map's values at pixels farther apart share no noise (the passes'
-pixels are independent: box reconstruction filter). Each term is a jackknife covariance, estimated
-on the :data:`TOP_TILES` noisiest tiles (by the summed variance of the difference) exactly and on
+``neighbour`` of it, beyond which the map's values covary too little to count (measured, see
+:data:`FLIP_NEIGHBOUR`; the passes' pixels themselves are independent: box reconstruction
+filter). Each term is a jackknife covariance, estimated on the :data:`TOP_TILES` noisiest tiles (by the summed variance of the difference) exactly and on
 :data:`DRAWN_TILES` drawn from the rest, weighted by the share they stand for. HDR-FLIP's spatial
 filters see :data:`FLIP_PAD` pixels of context around each tile's neighbourhood, which is
 :data:`FLIP_NEIGHBOUR` pixels wide; CIEDE2000 is per pixel (neighbourhood 0). Images of at most
@@ -52,11 +52,11 @@ DRAWN_TILES = 32  # tiles drawn at random from the rest (weights n_rest / DRAWN_
 # specular and reflection at 0.69x the FLIP time; 4 moved reflection's by 10 %
 FLIP_PAD = 8
 # pixels around a tile whose HDR-FLIP values covary with the tile's (FLIP's filters smear one pixel's
-# noise over its neighbours' values). Fog at 640x360, 16 spp, 24 seeds, every tile: seed SD / rms
-# stated SE 1.35 with none (a sum of tile variances: too narrow), 1.24 with 2, 1.21 with 4, 1.20 with
-# 6 to 12, and 1.16 for the grouped jackknife of the whole image; specular, 20 seeds: 1.10, 1.02,
-# 1.00, 0.99. 4 holds 97 % of the covariance at 0.7x the pixels of 8. CIEDE2000's values share no
-# noise (1.06 with 0 and with 8)
+# noise over its neighbours' values). Fog at 640x360, 16 spp, every tile evaluated: the rms stated SE
+# over 48 seeds is 0.000499 with none (the tiles' variances alone), 0.000541 with 2, 0.000554 with 4,
+# 0.000559 with 6, 0.000561-0.000562 with 8 to 12 (seed SD 0.000546); specular over 20 seeds 0.000556,
+# 0.000601, 0.000613, 0.000616-0.000617 (seed SD 0.000611). 4 holds 97 % of the variance that 8 does
+# at 0.7x its pixels. CIEDE2000's values share no noise (the same SE with 0 and with 8)
 FLIP_NEIGHBOUR = 4
 TILE_SEED = 20240611  # seed of the tile draw (a fixed one: the same inputs give the same interval)
 
