@@ -163,7 +163,8 @@ def _query_first_calls() -> dict:
     for name in ("sines", "gerstner", "spectrum"):
         s = make_strategy(name, Waves())
         s.advance(10.0, DT)
-        s.fields(10.0) if name == "spectrum" else None  # the FFT step is not the query's first call
+        if name == "spectrum":
+            s.fields(10.0)  # the FFT step is not the query's first call
         dr.flush_kernel_cache()
         t0 = time.perf_counter()
         with dr.scoped_set_flag(dr.JitFlag.KernelHistory):
